@@ -1,0 +1,24 @@
+//! Robot descriptions, URDF loading, forward kinematics, Jacobians and inverse kinematics.
+//!
+//! - [`panda`]: the project's own Franka Panda (URDF under `assets/franka_panda/`);
+//! - [`urdf`]: any URDF (with STL / OBJ / COLLADA meshes) into a [`RobotModel`];
+//! - [`kinematics`]: poses of every link, serial chains and their geometric Jacobian;
+//! - [`ik`]: damped-least-squares IK with limits, null-space pull and seeded restarts.
+//!
+//! Everything here is `f64` and engine-free; the simulator converts to its own types.
+
+pub mod error;
+pub mod ik;
+pub mod kinematics;
+pub mod mesh;
+pub mod model;
+pub mod panda;
+pub mod pose;
+pub mod urdf;
+
+pub use error::{KinematicsError, UrdfError};
+pub use ik::{IkError, IkOptions, IkSolution};
+pub use kinematics::{link_poses, SerialChain};
+pub use model::*;
+pub use panda::Panda;
+pub use urdf::{load_urdf_file, load_urdf_str, LoadOptions};
