@@ -14,7 +14,10 @@ fn random_targets(robot: &Panda, count: usize) -> Vec<Isometry3<f64>> {
     (0..count)
         .map(|_| {
             let q: Vec<f64> = (0..7)
-                .map(|i| robot.arm.lower[i] + (robot.arm.upper[i] - robot.arm.lower[i]) * unit_interval(&mut rng))
+                .map(|i| {
+                    robot.arm.lower[i]
+                        + (robot.arm.upper[i] - robot.arm.lower[i]) * unit_interval(&mut rng)
+                })
                 .collect();
             robot.arm.forward(&q)
         })

@@ -131,10 +131,15 @@ pub fn solve(
         chain.clamp(&mut q);
         // The pull toward rest serves the attempt from the start; from a random configuration it
         // only fights the descent (measured: fewer first-try solutions), so restarts go without.
-        let gain = if attempt == 0 { options.nullspace_gain } else { 0.0 };
+        let gain = if attempt == 0 {
+            options.nullspace_gain
+        } else {
+            0.0
+        };
         let (q, used) = descend(chain, target, q, &rest, gain, options);
         iterations += used;
-        let (position_error, orientation_error) = split_error(&pose_error(&chain.forward(&q), target));
+        let (position_error, orientation_error) =
+            split_error(&pose_error(&chain.forward(&q), target));
         let candidate = IkSolution {
             joints: q,
             position_error,
@@ -191,7 +196,8 @@ fn descend(
         let mut dq = DVector::zeros(n);
         let mut solved = false;
         for _pass in 0..2 {
-            let jjt: Matrix6<f64> = &active * active.transpose() + Matrix6::identity() * (damping * damping);
+            let jjt: Matrix6<f64> =
+                &active * active.transpose() + Matrix6::identity() * (damping * damping);
             let Some(cholesky) = jjt.cholesky() else {
                 break;
             };
@@ -199,7 +205,8 @@ fn descend(
             if nullspace_gain > 0.0 {
                 // N = I - J^+ J with the damped pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1.
                 let pinv_j: DMatrix<f64> = active.transpose() * cholesky.solve(&active);
-                let pull = DVector::from_iterator(n, (0..n).map(|i| nullspace_gain * (rest[i] - q[i])));
+                let pull =
+                    DVector::from_iterator(n, (0..n).map(|i| nullspace_gain * (rest[i] - q[i])));
                 dq += &pull - pinv_j * &pull;
             }
             solved = true;

@@ -8,10 +8,13 @@ use crate::model::{JointKind, LinkId, RobotModel};
 /// The displacement a single-DoF joint adds at position `value` (identity for the others).
 pub fn joint_motion(kind: JointKind, axis: &Unit<Vector3<f64>>, value: f64) -> Isometry3<f64> {
     match kind {
-        JointKind::Revolute | JointKind::Continuous => {
-            Isometry3::from_parts(Translation3::identity(), UnitQuaternion::from_axis_angle(axis, value))
+        JointKind::Revolute | JointKind::Continuous => Isometry3::from_parts(
+            Translation3::identity(),
+            UnitQuaternion::from_axis_angle(axis, value),
+        ),
+        JointKind::Prismatic => {
+            Isometry3::translation(axis.x * value, axis.y * value, axis.z * value)
         }
-        JointKind::Prismatic => Isometry3::translation(axis.x * value, axis.y * value, axis.z * value),
         _ => Isometry3::identity(),
     }
 }
@@ -44,8 +47,9 @@ pub fn link_poses(model: &RobotModel, q: &[f64]) -> Result<Vec<Isometry3<f64>>, 
     let mut poses = vec![Isometry3::identity(); model.links.len()];
     for &id in &model.topological_order {
         let joint = &model.joints[id];
-        poses[joint.child] =
-            poses[joint.parent] * joint.origin * joint_motion(joint.kind, &joint.axis, positions[id]);
+        poses[joint.child] = poses[joint.parent]
+            * joint.origin
+            * joint_motion(joint.kind, &joint.axis, positions[id]);
     }
     Ok(poses)
 }
@@ -92,20 +96,28 @@ impl SerialChain {
                 None => (joint_id, 1.0, 0.0),
             };
             let variable = model.dof_index(leader).map(|dof| {
-                chain.model_dofs.iter().position(|&d| d == dof).unwrap_or_else(|| {
-                    let limits = model.joints[leader].limits;
-                    chain.model_dofs.push(dof);
-                    chain.names.push(model.joints[leader].name.clone());
-                    chain.lower.push(limits.lower);
-                    chain.upper.push(limits.upper);
-                    chain.model_dofs.len() - 1
-                })
+                chain
+                    .model_dofs
+                    .iter()
+                    .position(|&d| d == dof)
+                    .unwrap_or_else(|| {
+                        let limits = model.joints[leader].limits;
+                        chain.model_dofs.push(dof);
+                        chain.names.push(model.joints[leader].name.clone());
+                        chain.lower.push(limits.lower);
+                        chain.upper.push(limits.upper);
+                        chain.model_dofs.len() - 1
+                    })
             });
             chain.steps.push(ChainStep {
                 origin: joint.origin,
                 kind: joint.kind,
                 axis: joint.axis,
-                variable: if joint.kind.is_single_dof() { variable } else { None },
+                variable: if joint.kind.is_single_dof() {
+                    variable
+                } else {
+                    None
+                },
                 multiplier,
                 offset,
             });
@@ -142,7 +154,11 @@ impl SerialChain {
         for step in &self.steps {
             pose *= step.origin;
             if let Some(var) = step.variable {
-                pose *= joint_motion(step.kind, &step.axis, step.multiplier * q[var] + step.offset);
+                pose *= joint_motion(
+                    step.kind,
+                    &step.axis,
+                    step.multiplier * q[var] + step.offset,
+                );
             }
         }
         pose
@@ -159,8 +175,18 @@ impl SerialChain {
             pose *= step.origin;
             if let Some(var) = step.variable {
                 let axis = pose.rotation * step.axis.into_inner();
-                moving.push((var, step.multiplier, step.kind, axis, pose.translation.vector));
-                pose *= joint_motion(step.kind, &step.axis, step.multiplier * q[var] + step.offset);
+                moving.push((
+                    var,
+                    step.multiplier,
+                    step.kind,
+                    axis,
+                    pose.translation.vector,
+                ));
+                pose *= joint_motion(
+                    step.kind,
+                    &step.axis,
+                    step.multiplier * q[var] + step.offset,
+                );
             }
         }
         let tip = pose.translation.vector;
@@ -180,7 +206,6 @@ impl SerialChain {
 
 #[cfg(test)]
 mod tests {
-    use super::*;
     use crate::panda;
 
     #[test]
@@ -198,8 +223,14 @@ mod tests {
             let linear = (p.translation.vector - m.translation.vector) / (2.0 * h);
             let angular = (p.rotation * m.rotation.inverse()).scaled_axis() / (2.0 * h);
             for r in 0..3 {
-                assert!((jacobian[(r, i)] - linear[r]).abs() < 1e-6, "linear {r},{i}");
-                assert!((jacobian[(r + 3, i)] - angular[r]).abs() < 1e-6, "angular {r},{i}");
+                assert!(
+                    (jacobian[(r, i)] - linear[r]).abs() < 1e-6,
+                    "linear {r},{i}"
+                );
+                assert!(
+                    (jacobian[(r + 3, i)] - angular[r]).abs() < 1e-6,
+                    "angular {r},{i}"
+                );
             }
         }
     }

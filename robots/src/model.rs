@@ -62,11 +62,21 @@ pub struct Collision {
 /// Shapes in their URDF conventions: boxes by full size, cylinders and capsules along local z.
 #[derive(Debug, Clone)]
 pub enum Geometry {
-    Box { size: Vector3<f64> },
-    Sphere { radius: f64 },
-    Cylinder { radius: f64, length: f64 },
+    Box {
+        size: Vector3<f64>,
+    },
+    Sphere {
+        radius: f64,
+    },
+    Cylinder {
+        radius: f64,
+        length: f64,
+    },
     /// `length` is the distance between the two sphere centres.
-    Capsule { radius: f64, length: f64 },
+    Capsule {
+        radius: f64,
+        length: f64,
+    },
     Mesh(Arc<MeshData>),
 }
 
@@ -76,7 +86,9 @@ impl Geometry {
         match self {
             Geometry::Box { size } => format!("box {:.4}x{:.4}x{:.4}", size.x, size.y, size.z),
             Geometry::Sphere { radius } => format!("sphere r={radius:.4}"),
-            Geometry::Cylinder { radius, length } => format!("cylinder r={radius:.4} l={length:.4}"),
+            Geometry::Cylinder { radius, length } => {
+                format!("cylinder r={radius:.4} l={length:.4}")
+            }
             Geometry::Capsule { radius, length } => format!("capsule r={radius:.4} l={length:.4}"),
             Geometry::Mesh(mesh) => format!(
                 "mesh {} ({} triangles)",

@@ -35,7 +35,9 @@ pub const READY: [f64; 7] = [
     std::f64::consts::FRAC_PI_2,
     std::f64::consts::FRAC_PI_4,
 ];
-/// RLBench's initial arm configuration (reference: rlbench-tasks.md, fingers open at 0.04).
+/// RLBench's initial arm configuration (reference: rlbench-tasks.md, fingers open at 0.04), as RLBench
+/// writes it: 0.7854 is its rounded pi/4, kept so that starts match RLBench's to the digit.
+#[allow(clippy::approx_constant)]
 pub const RLBENCH_START: [f64; 7] = [0.0, 0.1745, 0.0, -0.8727, 0.0, 1.2217, 0.7854];
 /// Finger travel when fully open (m per finger; the jaw opens 2x this).
 pub const FINGER_OPEN: f64 = 0.04;
@@ -57,7 +59,9 @@ impl Panda {
             &LoadOptions::default(),
         )
         .expect("the built-in Panda URDF is valid (tested)");
-        let tcp = model.link_id(TCP_LINK).expect("built-in Panda has a TCP link");
+        let tcp = model
+            .link_id(TCP_LINK)
+            .expect("built-in Panda has a TCP link");
         let arm = SerialChain::new(&model, tcp);
         Panda { model, arm, tcp }
     }

@@ -63,6 +63,12 @@ fn parse_xml(xml: &str, origin: &str) -> Result<urdf_rs::Robot, UrdfError> {
     }
 }
 
+struct Tree {
+    root: LinkId,
+    parent_joint: Vec<Option<JointId>>,
+    topological_order: Vec<JointId>,
+}
+
 struct Builder<'a> {
     origin: &'a str,
     base_dir: &'a Path,
@@ -111,7 +117,11 @@ impl Builder<'_> {
             joints[id].mimic = self.mimic(joint, &joint_ids, &joints, &robot.joints)?;
         }
 
-        let (root, parent_joint, topological_order) = self.tree(&links, &joints)?;
+        let Tree {
+            root,
+            parent_joint,
+            topological_order,
+        } = self.tree(&links, &joints)?;
         let dofs = (0..joints.len())
             .filter(|&j| joints[j].kind.is_single_dof() && joints[j].mimic.is_none())
             .collect();
@@ -198,7 +208,11 @@ impl Builder<'_> {
         Ok(pose_from_xyz_rpy(xyz, rpy))
     }
 
-    fn geometry(&mut self, geometry: &urdf_rs::Geometry, link: &str) -> Result<Geometry, UrdfError> {
+    fn geometry(
+        &mut self,
+        geometry: &urdf_rs::Geometry,
+        link: &str,
+    ) -> Result<Geometry, UrdfError> {
         let positive = |name: &str, v: f64| -> Result<f64, UrdfError> {
             if v.is_finite() && v > 0.0 {
                 Ok(v)
@@ -225,7 +239,11 @@ impl Builder<'_> {
             },
             urdf_rs::Geometry::Capsule { radius, length } => Geometry::Capsule {
                 radius: positive("capsule radius", *radius)?,
-                length: if *length == 0.0 { 0.0 } else { positive("capsule length", *length)? },
+                length: if *length == 0.0 {
+                    0.0
+                } else {
+                    positive("capsule length", *length)?
+                },
             },
             urdf_rs::Geometry::Mesh { filename, scale } => {
                 let scale = scale.map(|s| *s).unwrap_or([1.0; 3]);
@@ -237,15 +255,16 @@ impl Builder<'_> {
                     }
                 }
                 let path = self.resolve_mesh_path(filename, link)?;
-                let mesh = self.meshes.load(&path, filename, scale).map_err(|reason| {
-                    UrdfError::Mesh {
-                        origin: self.origin.to_string(),
-                        link: link.to_string(),
-                        filename: filename.clone(),
-                        path: path.clone(),
-                        reason,
-                    }
-                })?;
+                let mesh =
+                    self.meshes
+                        .load(&path, filename, scale)
+                        .map_err(|reason| UrdfError::Mesh {
+                            origin: self.origin.to_string(),
+                            link: link.to_string(),
+                            filename: filename.clone(),
+                            path: path.clone(),
+                            reason,
+                        })?;
                 Geometry::Mesh(mesh)
             }
         })
@@ -344,7 +363,9 @@ impl Builder<'_> {
             }
             _ => {
                 if l.velocity.is_nan() || l.effort.is_nan() {
-                    return Err(self.invalid(format!("{what}: limit velocity and effort must be numbers")));
+                    return Err(
+                        self.invalid(format!("{what}: limit velocity and effort must be numbers"))
+                    );
                 }
                 JointLimits {
                     lower: f64::NEG_INFINITY,
@@ -414,7 +435,9 @@ impl Builder<'_> {
         }
         let (multiplier, offset) = (mimic.multiplier.unwrap_or(1.0), mimic.offset.unwrap_or(0.0));
         if !multiplier.is_finite() || !offset.is_finite() {
-            return Err(self.invalid(format!("{what}: mimic multiplier and offset must be finite")));
+            return Err(self.invalid(format!(
+                "{what}: mimic multiplier and offset must be finite"
+            )));
         }
         Ok(Some(Mimic {
             joint: leader,
@@ -424,11 +447,7 @@ impl Builder<'_> {
     }
 
     /// Checks that the joints form exactly one tree over all links and orders them root first.
-    fn tree(
-        &self,
-        links: &[Link],
-        joints: &[Joint],
-    ) -> Result<(LinkId, Vec<Option<JointId>>, Vec<JointId>), UrdfError> {
+    fn tree(&self, links: &[Link], joints: &[Joint]) -> Result<Tree, UrdfError> {
         let mut parent_joint: Vec<Option<JointId>> = vec![None; links.len()];
         let mut children: Vec<Vec<JointId>> = vec![Vec::new(); links.len()];
         for (id, joint) in joints.iter().enumerate() {
@@ -448,7 +467,9 @@ impl Builder<'_> {
             parent_joint[joint.child] = Some(id);
             children[joint.parent].push(id);
         }
-        let roots: Vec<LinkId> = (0..links.len()).filter(|&l| parent_joint[l].is_none()).collect();
+        let roots: Vec<LinkId> = (0..links.len())
+            .filter(|&l| parent_joint[l].is_none())
+            .collect();
         let root = match roots.as_slice() {
             [root] => *root,
             [] => {
@@ -486,7 +507,11 @@ impl Builder<'_> {
                 links[root].name
             )));
         }
-        Ok((root, parent_joint, order))
+        Ok(Tree {
+            root,
+            parent_joint,
+            topological_order: order,
+        })
     }
 }
 

@@ -1,0 +1,67 @@
+//! The command line: `harness [run] --task T ...` (the default subcommand) and `harness robot ...`.
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::failure::Failure;
+use crate::robot_cmd::{self, RobotCommand};
+
+#[derive(Debug, Parser)]
+#[command(
+    name = "harness",
+    version,
+    about = "Simulation-in-the-loop benchmark harness for robot manipulation policies (MinD first).",
+    long_about = "Simulation-in-the-loop benchmark harness for robot manipulation policies (MinD first).\n\n\
+        A rapier world with a Franka Panda recreates RLBench tasks and real-world Franka tasks, renders \
+        off-screen with wgpu, runs a policy over seeded episodes and records success and speed.\n\n\
+        Without a subcommand, the arguments are those of `harness run`.",
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true
+)]
+pub struct Cli {
+    /// More log output on stderr (-v info, -vv debug); RUST_LOG overrides it.
+    #[arg(short, long, action = clap::ArgAction::Count, global = true)]
+    pub verbose: u8,
+
+    #[command(subcommand)]
+    pub command: Option<Command>,
+
+    #[command(flatten)]
+    pub run: RunArgs,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum Command {
+    /// Evaluate a policy on tasks over seeded episodes (the default subcommand).
+    Run(RunArgs),
+    /// Inspect a robot description: the built-in Franka Panda or your own URDF.
+    #[command(subcommand)]
+    Robot(RobotCommand),
+}
+
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Task to evaluate (repeatable), e.g. close_box.
+    #[arg(long = "task", value_name = "TASK")]
+    pub tasks: Vec<String>,
+}
+
+pub fn run(cli: Cli) -> Result<(), Failure> {
+    match cli.command {
+        Some(Command::Robot(command)) => robot_cmd::run(command),
+        Some(Command::Run(args)) => evaluate(args),
+        None => evaluate(cli.run),
+    }
+}
+
+fn evaluate(args: RunArgs) -> Result<(), Failure> {
+    if args.tasks.is_empty() {
+        return Err(Failure::Input(
+            "no task given: pass --task NAME (see `harness --help`)".to_string(),
+        ));
+    }
+    Err(Failure::NotYet(format!(
+        "cannot evaluate {}: evaluation runs are not built yet. The simulation world (issue #3), the \
+         tasks (#5) and the evaluation loop (#7) come next; today `harness robot info|fk|ik` works.",
+        args.tasks.join(", ")
+    )))
+}

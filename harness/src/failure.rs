@@ -1,0 +1,39 @@
+//! How a command fails: the message for the user and the exit code that scripts can branch on.
+
+use std::fmt;
+
+/// Exit codes: 1 when the command ran but the answer is negative (an unreachable IK target),
+/// 2 when the input is unusable (bad arguments, a malformed URDF), like clap's own usage errors.
+#[derive(Debug)]
+pub enum Failure {
+    /// The input cannot be used; the message names it and says what to do.
+    Input(String),
+    /// The command ran and the result is a failure (e.g. IK did not converge).
+    Negative(String),
+    /// The requested feature does not exist yet.
+    NotYet(String),
+}
+
+impl Failure {
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Negative(_) | Failure::NotYet(_) => 1,
+            Failure::Input(_) => 2,
+        }
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::Input(m) | Failure::Negative(m) | Failure::NotYet(m) => f.write_str(m),
+        }
+    }
+}
+
+impl std::error::Error for Failure {}
+
+/// Turns any error about the user's input into [`Failure::Input`].
+pub fn input<E: fmt::Display>(err: E) -> Failure {
+    Failure::Input(err.to_string())
+}

@@ -1,0 +1,216 @@
+//! `harness robot ...` and the top-level CLI, through the real binary.
+
+use e2e::{harness, stderr, stdout};
+use serde_json::Value;
+
+const READY: &str =
+    "0,-0.7853981633974483,0,-2.356194490192345,0,1.5707963267948966,0.7853981633974483";
+
+fn json(args: &[&str]) -> Value {
+    let output = harness(args);
+    assert!(
+        output.status.success(),
+        "harness {args:?} failed: {}",
+        stderr(&output)
+    );
+    serde_json::from_str(&stdout(&output)).expect("valid JSON on stdout")
+}
+
+fn position(v: &Value) -> [f64; 3] {
+    let p = v["position"].as_array().unwrap();
+    [0, 1, 2].map(|i| p[i].as_f64().unwrap())
+}
+
+#[test]
+fn help_lists_the_subcommands_and_the_run_options() {
+    let output = harness(&["--help"]);
+    assert!(output.status.success());
+    let text = stdout(&output);
+    for needle in ["run", "robot", "--task"] {
+        assert!(text.contains(needle), "--help lacks {needle}:\n{text}");
+    }
+    let robot = stdout(&harness(&["robot", "--help"]));
+    for needle in ["info", "fk", "ik"] {
+        assert!(
+            robot.contains(needle),
+            "robot --help lacks {needle}:\n{robot}"
+        );
+    }
+    for sub in [
+        &["robot", "fk", "--help"][..],
+        &["robot", "ik", "--help"],
+        &["robot", "info", "--help"],
+    ] {
+        let output = harness(sub);
+        assert!(output.status.success(), "{sub:?}");
+        assert!(stdout(&output).contains("--urdf"), "{sub:?} lacks --urdf");
+    }
+}
+
+#[test]
+fn fk_of_the_built_in_panda_matches_franka() {
+    let tcp = json(&["robot", "fk", "--joints", READY, "--json"]);
+    assert_eq!(tcp["frame"], "panda_hand_tcp");
+    let want = [0.30689, 0.0, 0.48688];
+    for (got, want) in position(&tcp).iter().zip(want) {
+        assert!((got - want).abs() < 1e-5, "tcp {:?}", position(&tcp));
+    }
+    let flange = json(&[
+        "robot", "fk", "--joints", READY, "--frame", "flange", "--json",
+    ]);
+    for (got, want) in position(&flange).iter().zip([0.30689, 0.0, 0.59028]) {
+        assert!((got - want).abs() < 1e-5, "flange {:?}", position(&flange));
+    }
+    let zero = json(&[
+        "robot",
+        "fk",
+        "--joints",
+        "0,0,0,0,0,0,0",
+        "--frame",
+        "panda_link8",
+        "--json",
+    ]);
+    for (got, want) in position(&zero).iter().zip([0.088, 0.0, 0.926]) {
+        assert!(
+            (got - want).abs() < 1e-5,
+            "flange at zero {:?}",
+            position(&zero)
+        );
+    }
+    let text = stdout(&harness(&["robot", "fk", "--joints", READY]));
+    assert!(
+        text.contains("position (m): 0.306891 0.000000 0.486882"),
+        "{text}"
+    );
+}
+
+#[test]
+fn ik_round_trips_through_fk() {
+    let q = "0.3,-0.2,0.1,-2.0,0.2,1.9,0.5";
+    let pose = json(&["robot", "fk", "--joints", q, "--json"]);
+    let p = position(&pose);
+    let quat: Vec<String> = pose["quaternion_wxyz"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect();
+    let target = format!("{},{},{},{}", p[0], p[1], p[2], quat.join(","));
+    let solution = json(&["robot", "ik", "--pose", &target, "--json"]);
+    assert_eq!(solution["converged"], true);
+    assert!(solution["position_error_m"].as_f64().unwrap() <= 1e-4);
+    let joints: Vec<String> = solution["joints"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|j| j["value"].to_string())
+        .collect();
+    let reached = json(&["robot", "fk", "--joints", &joints.join(","), "--json"]);
+    for (a, b) in position(&reached).iter().zip(p) {
+        assert!((a - b).abs() < 2e-4);
+    }
+}
+
+#[test]
+fn unreachable_ik_fails_with_the_residual_and_exit_code_1() {
+    let output = harness(&["robot", "ik", "--pose", "3,0,0.5,1,0,0,0"]);
+    assert_eq!(output.status.code(), Some(1));
+    let message = stderr(&output);
+    assert!(
+        message.contains("unreachable") && message.contains("mm"),
+        "{message}"
+    );
+    assert!(!message.contains("panicked"));
+    let output = harness(&["robot", "ik", "--pose", "3,0,0.5,1,0,0,0", "--json"]);
+    assert_eq!(output.status.code(), Some(1));
+    let report: Value = serde_json::from_str(&stdout(&output)).unwrap();
+    assert_eq!(report["converged"], false);
+    assert!(report["position_error_m"].as_f64().unwrap() > 1.0);
+}
+
+#[test]
+fn bad_arguments_name_the_input_and_exit_2() {
+    let cases: &[(&[&str], &str)] = &[
+        (
+            &["robot", "fk", "--joints", "1,2"],
+            "--joints takes 7 values",
+        ),
+        (
+            &["robot", "fk", "--joints", "0,0,0,nan,0,0,0"],
+            "panda_joint4",
+        ),
+        (
+            &["robot", "fk", "--joints", READY, "--frame", "elbow"],
+            "no frame 'elbow'",
+        ),
+        (&["robot", "ik", "--pose", "0.4,0,0.3"], "--pose takes 7"),
+        (
+            &["robot", "ik", "--pose", "0.4,0,0.3,0,0,0,0"],
+            "non-zero quaternion",
+        ),
+        (
+            &[
+                "robot",
+                "ik",
+                "--pose",
+                "0.4,0,0.3,0,1,0,0",
+                "--start-joints",
+                "0,0",
+            ],
+            "--start-joints takes 7",
+        ),
+        (
+            &["robot", "info", "--urdf", "/nonexistent/robot.urdf"],
+            "/nonexistent/robot.urdf",
+        ),
+        (&["robot", "fk", "--joints", "a,b"], "invalid value"),
+        (&["--task"], "--task"),
+    ];
+    for (args, needle) in cases {
+        let output = harness(args);
+        assert_eq!(
+            output.status.code(),
+            Some(2),
+            "harness {args:?}: {}",
+            stderr(&output)
+        );
+        let message = stderr(&output);
+        assert!(
+            message.contains(needle),
+            "harness {args:?}: {message:?} lacks {needle:?}"
+        );
+        assert!(
+            !message.contains("panicked"),
+            "harness {args:?} panicked: {message}"
+        );
+    }
+}
+
+#[test]
+fn run_says_plainly_that_evaluation_is_not_built_yet() {
+    let output = harness(&["--task", "close_box"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        stderr(&output).contains("not built yet"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn info_lists_links_joints_limits_and_collision_shapes() {
+    let text = stdout(&harness(&["robot", "info"]));
+    for needle in [
+        "8 DoF",
+        "panda_joint4",
+        "-3.0718",
+        "mimic 1 * panda_finger_joint1",
+        "capsule r=0.0600 l=0.2830",
+        "box 0.0175x0.0152x0.0185",
+    ] {
+        assert!(text.contains(needle), "info lacks {needle:?}:\n{text}");
+    }
+    let info = json(&["robot", "info", "--json"]);
+    assert_eq!(info["dof"].as_array().unwrap().len(), 8);
+    assert_eq!(info["links"].as_array().unwrap().len(), 13);
+}
