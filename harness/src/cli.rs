@@ -36,6 +36,9 @@ pub enum Command {
     /// Inspect a robot description: the built-in Franka Panda or your own URDF.
     #[command(subcommand)]
     Robot(RobotCommand),
+    /// Benchmarks: `harness bench sim` times the physics on the anchor scene.
+    #[command(subcommand)]
+    Bench(crate::bench::BenchCommand),
 }
 
 #[derive(Debug, Args)]
@@ -48,6 +51,7 @@ pub struct RunArgs {
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Robot(command)) => robot_cmd::run(command),
+        Some(Command::Bench(command)) => crate::bench::run(command),
         Some(Command::Run(args)) => evaluate(args),
         None => evaluate(cli.run),
     }

@@ -3,7 +3,9 @@
 //! Today: the `harness` binary with its `robot` subcommands over the `robots` crate. The rapier world,
 //! the wgpu renderer, the episode loop and evaluation runs land here next (issues [B], [C], [F]).
 
+pub mod bench;
 pub mod cli;
 pub mod failure;
 pub mod logging;
 pub mod robot_cmd;
+pub mod sim;

@@ -214,3 +214,27 @@ fn info_lists_links_joints_limits_and_collision_shapes() {
     assert_eq!(info["dof"].as_array().unwrap().len(), 8);
     assert_eq!(info["links"].as_array().unwrap().len(), 13);
 }
+
+#[test]
+fn bench_sim_reports_rates_with_their_settings() {
+    let report = json(&[
+        "bench",
+        "sim",
+        "--repeats",
+        "1",
+        "--seconds",
+        "0.5",
+        "--json",
+    ]);
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    for r in results {
+        assert!(r["physics_steps_per_s"]["median"].as_f64().unwrap() > 0.0);
+        assert!(r["control_steps_per_s"]["median"].as_f64().unwrap() > 0.0);
+        assert!(r["physics_dt_s"].as_f64().unwrap() > 0.0);
+        assert!(r["substeps_per_control_step"].as_u64().unwrap() >= 1);
+    }
+    assert_eq!(results[0]["substeps_per_control_step"], 25);
+    let output = harness(&["bench", "sim", "--repeats", "0"]);
+    assert_eq!(output.status.code(), Some(2));
+}

@@ -1,0 +1,22 @@
+//! The simulation world: rapier physics with the Panda, action modes, grasping and world queries.
+//!
+//! - [`world`]: builds a rapier world from a [`tasks::Scene`], steps it, checks its health, answers
+//!   [`tasks::WorldView`] queries and hashes its state;
+//! - [`robot`]: the Panda as one multibody with motors, a finger coupling and gravity compensation;
+//! - [`control`]: joint and finger targets moved smoothly at the physics rate;
+//! - [`actions`]: the five action modes and the sanitising rule;
+//! - [`grasp`]: RLBench's attach grasp;
+//! - [`config`]: rates, solver, contacts, gains.
+
+pub mod actions;
+pub mod config;
+pub mod control;
+pub mod convert;
+pub mod grasp;
+pub mod robot;
+pub mod scenes;
+pub mod world;
+
+pub use actions::StepReport;
+pub use config::{GraspMode, SimConfig};
+pub use world::{SimError, World};

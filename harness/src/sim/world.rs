@@ -1,0 +1,610 @@
+//! The simulated world: a rapier world built from a [`tasks::Scene`], stepped at a fixed physics rate,
+//! with the Panda's controller, grasping, health checks and the queries tasks ask ([`WorldView`]).
+
+use std::collections::HashMap;
+
+use nalgebra::Isometry3;
+use rapier3d::parry::query::intersection_test;
+use rapier3d::prelude::*;
+use tasks::{BodyKind, Geometry, ObjectJointKind, Scene, SensorVolume, WorldView};
+
+use super::config::{GraspMode, SimConfig};
+use super::control::Controller;
+use super::convert::{pose_from_rapier, pose_to_rapier, vec_to_rapier};
+use super::robot::PandaSim;
+
+/// Why a simulation cannot go on. The episode ends with this as its error status.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error("the scene is invalid: {0}")]
+    InvalidScene(String),
+    #[error("simulation diverged at t = {time:.3} s: {body} has a non-finite pose or velocity")]
+    NonFinite { time: f64, body: String },
+    #[error("at t = {time:.3} s {body} left the workspace ({distance:.2} m from the origin)")]
+    LeftWorkspace {
+        time: f64,
+        body: String,
+        distance: f64,
+    },
+    #[error("at t = {time:.3} s {body} moves implausibly fast ({speed:.1} m/s or rad/s): exploding contact")]
+    Exploding { time: f64, body: String, speed: f64 },
+}
+
+#[derive(Debug, Clone)]
+pub(crate) struct SceneBody {
+    pub name: String,
+    pub handle: RigidBodyHandle,
+    pub graspable: bool,
+    pub color: [f32; 4],
+}
+
+#[derive(Debug, Clone)]
+struct SceneJoint {
+    name: String,
+    handle: MultibodyJointHandle,
+    coord: usize,
+}
+
+#[derive(Debug, Clone)]
+struct SceneSensor {
+    name: String,
+    shape: SharedShape,
+    pose: Isometry3<f64>,
+    attached_to: Option<RigidBodyHandle>,
+}
+
+pub struct World {
+    pub config: SimConfig,
+    pub(crate) physics: PhysicsWorld,
+    pub robot: PandaSim,
+    pub(crate) bodies: Vec<SceneBody>,
+    body_index: HashMap<String, usize>,
+    joints: Vec<SceneJoint>,
+    sensors: Vec<SceneSensor>,
+    pub(crate) controller: Controller,
+    /// Bodies welded to the hand by the `attach` grasp, with their joints.
+    pub(crate) attached: Vec<(usize, ImpulseJointHandle)>,
+    physics_steps: u64,
+    /// Actions rejected by the sanitising rule (wrong length, NaN or infinity).
+    pub rejected_actions: u64,
+}
+
+impl World {
+    pub fn new(scene: &Scene, config: SimConfig) -> Result<World, SimError> {
+        config.validate().map_err(SimError::InvalidScene)?;
+        let mut physics = PhysicsWorld::new();
+        physics.gravity = rapier3d::math::Vector::new(0.0, 0.0, -9.81);
+        let params = &mut physics.integration_parameters;
+        params.dt = config.physics_dt() as f32;
+        params.num_solver_iterations = config.solver_iterations;
+        params.contact_softness = SpringCoefficients::new(
+            config.contact_natural_frequency,
+            config.contact_damping_ratio,
+        );
+
+        let robot = PandaSim::build(
+            &mut physics.bodies,
+            &mut physics.colliders,
+            &mut physics.multibody_joints,
+            &scene.robot,
+            &config,
+        )
+        .map_err(SimError::InvalidScene)?;
+
+        let mut bodies = Vec::with_capacity(scene.bodies.len());
+        let mut body_index = HashMap::new();
+        for body in &scene.bodies {
+            if body_index.insert(body.name.clone(), bodies.len()).is_some() {
+                return Err(SimError::InvalidScene(format!(
+                    "two bodies are named '{}'",
+                    body.name
+                )));
+            }
+            let handle = insert_body(&mut physics, body)?;
+            bodies.push(SceneBody {
+                name: body.name.clone(),
+                handle,
+                graspable: body.graspable,
+                color: body.color,
+            });
+        }
+
+        let mut joints = Vec::new();
+        for joint in &scene.joints {
+            let find = |name: &str| {
+                body_index
+                    .get(name)
+                    .map(|&i| bodies[i].handle)
+                    .ok_or_else(|| {
+                        SimError::InvalidScene(format!(
+                            "joint '{}' names a body '{name}' that does not exist",
+                            joint.name
+                        ))
+                    })
+            };
+            let (parent, child) = (find(&joint.parent)?, find(&joint.child)?);
+            if !physics.bodies[child].is_dynamic() {
+                return Err(SimError::InvalidScene(format!(
+                    "joint '{}': child '{}' must be dynamic",
+                    joint.name, joint.child
+                )));
+            }
+            let axis = vec_to_rapier(&joint.axis.normalize());
+            let align = GenericJoint::complete_ang_frame(axis);
+            let frame1 = pose_to_rapier(&joint.frame_in_parent) * align;
+            let child_pose = *physics.bodies[child].position();
+            let parent_pose = *physics.bodies[parent].position();
+            // The child's frame relative to the joint frame at position 0, from the declared poses.
+            let frame2 = child_pose.inverse() * parent_pose * frame1;
+            let limits = [joint.limits[0] as f32, joint.limits[1] as f32];
+            let (mut data, coord): (GenericJoint, usize) = match joint.kind {
+                ObjectJointKind::Revolute => (
+                    RevoluteJointBuilder::new(rapier3d::math::Vector::X)
+                        .limits(limits)
+                        .build()
+                        .into(),
+                    3,
+                ),
+                ObjectJointKind::Prismatic => (
+                    PrismaticJointBuilder::new(rapier3d::math::Vector::X)
+                        .limits(limits)
+                        .build()
+                        .into(),
+                    0,
+                ),
+            };
+            data.set_local_frame1(frame1).set_local_frame2(frame2);
+            let handle = physics
+                .multibody_joints
+                .insert(parent, child, data, true)
+                .ok_or_else(|| {
+                    SimError::InvalidScene(format!("joint '{}' would close a loop", joint.name))
+                })?;
+            let (mb, link_id) = physics
+                .multibody_joints
+                .get_mut(handle)
+                .expect("just inserted");
+            mb.forward_kinematics(&physics.bodies, true);
+            let assembly = mb.link(link_id).expect("link").assembly_id();
+            mb.damping_mut()[assembly] = joint.damping as f32;
+            mb.frictions_mut()[assembly] = joint.friction as f32;
+            let mut displacement = vec![0.0f32; mb.ndofs()];
+            displacement[assembly] = joint.initial_position as f32;
+            mb.apply_displacements(&displacement);
+            mb.forward_kinematics(&physics.bodies, true);
+            mb.update_rigid_bodies(&mut physics.bodies, false);
+            joints.push(SceneJoint {
+                name: joint.name.clone(),
+                handle,
+                coord,
+            });
+        }
+
+        let mut sensors = Vec::new();
+        for sensor in &scene.sensors {
+            let attached_to = match &sensor.attached_to {
+                None => None,
+                Some(name) => Some(body_index.get(name).map(|&i| bodies[i].handle).ok_or_else(
+                    || {
+                        SimError::InvalidScene(format!(
+                            "sensor '{}' is attached to a body '{name}' that does not exist",
+                            sensor.name
+                        ))
+                    },
+                )?),
+            };
+            let shape = match sensor.volume {
+                SensorVolume::Box { half_extents: h } => {
+                    SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32)
+                }
+                SensorVolume::Cylinder {
+                    radius,
+                    half_height,
+                } => SharedShape::cylinder(half_height as f32, radius as f32),
+            };
+            let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
+            let pose = match sensor.volume {
+                SensorVolume::Cylinder { .. } => sensor.pose * z_up,
+                SensorVolume::Box { .. } => sensor.pose,
+            };
+            sensors.push(SceneSensor {
+                name: sensor.name.clone(),
+                shape,
+                pose,
+                attached_to,
+            });
+        }
+
+        let controller = Controller::new(&scene.robot, &config);
+        let mut world = World {
+            config,
+            physics,
+            robot,
+            bodies,
+            body_index,
+            joints,
+            sensors,
+            controller,
+            attached: Vec::new(),
+            physics_steps: 0,
+            rejected_actions: 0,
+        };
+        world.controller.apply(
+            &world.robot,
+            &mut world.physics.multibody_joints,
+            &world.config,
+        );
+        Ok(world)
+    }
+
+    /// Simulated seconds since the world was built.
+    pub fn time(&self) -> f64 {
+        self.physics_steps as f64 * self.config.physics_dt()
+    }
+
+    pub fn physics_steps(&self) -> u64 {
+        self.physics_steps
+    }
+
+    /// One physics step: the controller sets the motors, rapier steps, the state is checked.
+    pub fn step_physics(&mut self) -> Result<(), SimError> {
+        self.controller.advance(self.config.physics_dt());
+        self.controller.apply(
+            &self.robot,
+            &mut self.physics.multibody_joints,
+            &self.config,
+        );
+        self.physics.step();
+        self.physics_steps += 1;
+        self.check_health()
+    }
+
+    /// Physics steps for one control period, with the controller holding its current command.
+    pub fn step_control(&mut self) -> Result<(), SimError> {
+        for _ in 0..self.config.substeps() {
+            self.step_physics()?;
+        }
+        self.controller.end_control_step();
+        Ok(())
+    }
+
+    fn check_health(&self) -> Result<(), SimError> {
+        let time = self.time();
+        let radius = self.config.workspace_radius as f32;
+        for (handle, body) in self.physics.bodies.iter() {
+            if !body.is_dynamic() {
+                continue;
+            }
+            let name = || self.body_name(handle);
+            let p = body.translation();
+            let (v, w) = (body.linvel(), body.angvel());
+            if !(p.is_finite() && v.is_finite() && w.is_finite() && body.rotation().is_finite()) {
+                return Err(SimError::NonFinite { time, body: name() });
+            }
+            if p.length() > radius {
+                return Err(SimError::LeftWorkspace {
+                    time,
+                    body: name(),
+                    distance: p.length() as f64,
+                });
+            }
+            let speed = v.length().max(
+                w.length() * (self.config.max_linear_speed / self.config.max_angular_speed) as f32,
+            );
+            if v.length() as f64 > self.config.max_linear_speed
+                || w.length() as f64 > self.config.max_angular_speed
+            {
+                return Err(SimError::Exploding {
+                    time,
+                    body: name(),
+                    speed: speed as f64,
+                });
+            }
+        }
+        Ok(())
+    }
+
+    fn body_name(&self, handle: RigidBodyHandle) -> String {
+        if let Some(b) = self.bodies.iter().find(|b| b.handle == handle) {
+            return format!("body '{}'", b.name);
+        }
+        let model = &self.robot.kinematics.model;
+        for (link, (body, _)) in self.robot.link_bodies.iter().enumerate() {
+            if *body == handle {
+                return format!("robot link '{}'", model.links[link].name);
+            }
+        }
+        "an unnamed body".to_string()
+    }
+
+    /// FNV-1a over the bits of every body's pose and velocity, in insertion order: equal hashes mean
+    /// bit-identical states.
+    pub fn state_hash(&self) -> u64 {
+        let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+        let mut feed = |v: f32| {
+            for byte in v.to_bits().to_le_bytes() {
+                hash ^= byte as u64;
+                hash = hash.wrapping_mul(0x0100_0000_01b3);
+            }
+        };
+        for (_, body) in self.physics.bodies.iter() {
+            let (p, r, v, w) = (
+                body.translation(),
+                body.rotation(),
+                body.linvel(),
+                body.angvel(),
+            );
+            for c in [
+                p.x, p.y, p.z, r.x, r.y, r.z, r.w, v.x, v.y, v.z, w.x, w.y, w.z,
+            ] {
+                feed(c);
+            }
+        }
+        hash
+    }
+
+    pub(crate) fn body(&self, name: &str) -> Option<&SceneBody> {
+        self.body_index.get(name).map(|&i| &self.bodies[i])
+    }
+
+    /// The rigid body and the offset of a scene body or robot link.
+    fn frame_of(&self, name: &str) -> Option<(RigidBodyHandle, Isometry3<f64>)> {
+        if let Some(b) = self.body(name) {
+            return Some((b.handle, Isometry3::identity()));
+        }
+        let link = self.robot.kinematics.model.link_id(name)?;
+        Some(self.robot.link_bodies[link])
+    }
+
+    /// The colliders of a scene body, or of the robot link's body.
+    fn colliders_of(&self, name: &str) -> Vec<ColliderHandle> {
+        match self.frame_of(name) {
+            Some((body, _)) => self.physics.bodies[body].colliders().to_vec(),
+            None => Vec::new(),
+        }
+    }
+
+    pub fn scene_bodies(&self) -> impl Iterator<Item = (&str, Isometry3<f64>, [f32; 4])> {
+        self.bodies.iter().map(|b| {
+            (
+                b.name.as_str(),
+                pose_from_rapier(self.physics.bodies[b.handle].position()),
+                b.color,
+            )
+        })
+    }
+
+    /// Whether any part of `body` overlaps the volume (a box in `volume_pose`'s frame).
+    pub(crate) fn overlaps(
+        &self,
+        body: RigidBodyHandle,
+        shape: &dyn Shape,
+        volume_pose: &Isometry3<f64>,
+    ) -> bool {
+        let volume_pose = pose_to_rapier(volume_pose);
+        self.physics.bodies[body].colliders().iter().any(|&c| {
+            let collider = &self.physics.colliders[c];
+            intersection_test(collider.position(), collider.shape(), &volume_pose, shape)
+                .map(|hit| hit.intersecting)
+                .unwrap_or(false)
+        })
+    }
+
+    /// Collider pairs touching now.
+    pub fn active_contact_pairs(&self) -> usize {
+        self.physics
+            .narrow_phase
+            .contact_pairs()
+            .filter(|p| p.has_any_active_contact())
+            .count()
+    }
+
+    pub fn grasp_mode(&self) -> GraspMode {
+        self.config.grasp
+    }
+}
+
+fn insert_body(
+    physics: &mut PhysicsWorld,
+    body: &tasks::Body,
+) -> Result<RigidBodyHandle, SimError> {
+    let invalid = |m: String| SimError::InvalidScene(format!("body '{}': {m}", body.name));
+    if body.shapes.is_empty() {
+        return Err(invalid("has no shape".into()));
+    }
+    let builder = match body.kind {
+        BodyKind::Fixed => RigidBodyBuilder::fixed(),
+        BodyKind::Dynamic => RigidBodyBuilder::dynamic(),
+        BodyKind::Kinematic => RigidBodyBuilder::kinematic_position_based(),
+    };
+    let handle = physics
+        .bodies
+        .insert(builder.pose(pose_to_rapier(&body.pose)));
+    let mut shapes = Vec::with_capacity(body.shapes.len());
+    for shape in &body.shapes {
+        let (shared, fix) = scene_shape(&shape.geometry).map_err(invalid)?;
+        if matches!(shape.geometry, Geometry::TriMesh { .. }) && body.kind == BodyKind::Dynamic {
+            return Err(invalid(
+                "a triangle mesh cannot be dynamic; use a convex hull".into(),
+            ));
+        }
+        shapes.push((shared, shape.local_pose * fix));
+    }
+    let volume: f32 = shapes
+        .iter()
+        .map(|(s, _)| s.mass_properties(1.0).mass())
+        .sum();
+    let density = if body.kind == BodyKind::Dynamic {
+        if !(body.mass.is_finite() && body.mass > 0.0) {
+            return Err(invalid(format!(
+                "a dynamic body needs a mass > 0, got {}",
+                body.mass
+            )));
+        }
+        if volume <= 0.0 {
+            return Err(invalid("its shapes have no volume".into()));
+        }
+        body.mass as f32 / volume
+    } else {
+        0.0
+    };
+    for (shape, pose) in shapes {
+        let collider = ColliderBuilder::new(shape)
+            .position(pose_to_rapier(&pose))
+            .density(density)
+            .friction(body.friction as f32)
+            .restitution(body.restitution as f32);
+        physics
+            .colliders
+            .insert_with_parent(collider, handle, &mut physics.bodies);
+    }
+    Ok(handle)
+}
+
+fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), String> {
+    let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
+    let positive = |v: f64, what: &str| {
+        if v.is_finite() && v > 0.0 {
+            Ok(v as f32)
+        } else {
+            Err(format!("{what} must be > 0, got {v}"))
+        }
+    };
+    Ok(match geometry {
+        Geometry::Cuboid { half_extents: h } => (
+            SharedShape::cuboid(
+                positive(h.x, "half extent")?,
+                positive(h.y, "half extent")?,
+                positive(h.z, "half extent")?,
+            ),
+            Isometry3::identity(),
+        ),
+        Geometry::Sphere { radius } => (
+            SharedShape::ball(positive(*radius, "radius")?),
+            Isometry3::identity(),
+        ),
+        Geometry::Cylinder {
+            radius,
+            half_height,
+        } => (
+            SharedShape::cylinder(
+                positive(*half_height, "half height")?,
+                positive(*radius, "radius")?,
+            ),
+            z_up,
+        ),
+        Geometry::Capsule {
+            radius,
+            half_height,
+        } => (
+            SharedShape::capsule_z(
+                positive(*half_height, "half height")?,
+                positive(*radius, "radius")?,
+            ),
+            Isometry3::identity(),
+        ),
+        Geometry::ConvexHull { points } => {
+            let points: Vec<rapier3d::math::Vector> = points
+                .iter()
+                .map(|p| rapier3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
+                .collect();
+            (
+                SharedShape::convex_hull(&points).ok_or("the convex hull is degenerate")?,
+                Isometry3::identity(),
+            )
+        }
+        Geometry::TriMesh {
+            vertices,
+            triangles,
+        } => {
+            let vertices: Vec<rapier3d::math::Vector> = vertices
+                .iter()
+                .map(|p| rapier3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
+                .collect();
+            let n = vertices.len() as u32;
+            if triangles.iter().any(|t| t.iter().any(|&i| i >= n)) {
+                return Err("a triangle refers to a vertex that does not exist".into());
+            }
+            (
+                SharedShape::trimesh(vertices, triangles.clone()).map_err(|e| e.to_string())?,
+                Isometry3::identity(),
+            )
+        }
+    })
+}
+
+impl WorldView for World {
+    fn time(&self) -> f64 {
+        World::time(self)
+    }
+
+    fn body_pose(&self, body: &str) -> Option<Isometry3<f64>> {
+        self.body(body)
+            .map(|b| pose_from_rapier(self.physics.bodies[b.handle].position()))
+    }
+
+    fn link_pose(&self, link: &str) -> Option<Isometry3<f64>> {
+        let id = self.robot.kinematics.model.link_id(link)?;
+        Some(self.robot.link_pose(&self.physics.bodies, id))
+    }
+
+    fn tcp_pose(&self) -> Isometry3<f64> {
+        self.robot.tcp_pose(&self.physics.bodies)
+    }
+
+    fn arm_joints(&self) -> [f64; 7] {
+        self.robot.arm_positions(&self.physics.multibody_joints)
+    }
+
+    fn gripper_opening(&self) -> f64 {
+        self.robot
+            .finger_positions(&self.physics.multibody_joints)
+            .iter()
+            .sum()
+    }
+
+    fn grasped(&self) -> Vec<String> {
+        self.attached
+            .iter()
+            .map(|(i, _)| self.bodies[*i].name.clone())
+            .collect()
+    }
+
+    fn joint_position(&self, joint: &str) -> Option<f64> {
+        let j = self.joints.iter().find(|j| j.name == joint)?;
+        let (mb, link) = self.physics.multibody_joints.get(j.handle)?;
+        Some(mb.link(link)?.joint.coords()[j.coord] as f64)
+    }
+
+    fn joint_velocity(&self, joint: &str) -> Option<f64> {
+        let j = self.joints.iter().find(|j| j.name == joint)?;
+        let (mb, link) = self.physics.multibody_joints.get(j.handle)?;
+        Some(mb.joint_velocity(mb.link(link)?)[0] as f64)
+    }
+
+    fn in_contact(&self, a: &str, b: &str) -> bool {
+        let (ca, cb) = (self.colliders_of(a), self.colliders_of(b));
+        ca.iter().any(|&x| {
+            cb.iter().any(|&y| {
+                self.physics
+                    .narrow_phase
+                    .contact_pair(x, y)
+                    .is_some_and(|pair| pair.has_any_active_contact())
+            })
+        })
+    }
+
+    fn in_sensor(&self, sensor: &str, body: &str) -> bool {
+        let Some(sensor) = self.sensors.iter().find(|s| s.name == sensor) else {
+            return false;
+        };
+        let Some((handle, _)) = self.frame_of(body) else {
+            return false;
+        };
+        let pose = match sensor.attached_to {
+            Some(parent) => pose_from_rapier(self.physics.bodies[parent].position()) * sensor.pose,
+            None => sensor.pose,
+        };
+        self.overlaps(handle, sensor.shape.as_ref(), &pose)
+    }
+}

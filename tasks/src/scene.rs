@@ -1,0 +1,185 @@
+//! A scene as a task declares it: plain data, in metres, kilograms and radians, poses in the world
+//! frame (z up). The engine (`harness`) builds its physics world from this and nothing else.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+
+/// Everything the engine needs to build a world for one episode.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    pub robot: RobotPlacement,
+    pub bodies: Vec<Body>,
+    /// Revolute and prismatic joints between bodies (lids, doors, seats, drawers, plugs).
+    pub joints: Vec<ObjectJoint>,
+    pub sensors: Vec<Sensor>,
+}
+
+/// Where the Franka Panda stands and how it starts.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RobotPlacement {
+    /// The pose of `panda_link0` in the world.
+    pub base_pose: Isometry3<f64>,
+    /// Arm joints 1..7 (rad) before the first step.
+    pub arm_joints: [f64; 7],
+    /// Finger travel per finger (m, 0..0.04) before the first step.
+    pub finger_opening: f64,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum BodyKind {
+    /// Never moves (tables, walls, bases).
+    Fixed,
+    /// Moved by physics.
+    Dynamic,
+    /// Moved only by the engine's user, pushes dynamic bodies without being pushed back.
+    Kinematic,
+}
+
+/// A rigid body: one or more shapes (a compound) at a pose.
+#[derive(Debug, Clone)]
+pub struct Body {
+    /// Unique within the scene; success conditions and experts refer to bodies by name.
+    pub name: String,
+    pub kind: BodyKind,
+    pub pose: Isometry3<f64>,
+    pub shapes: Vec<Shape>,
+    /// Total mass (kg) of a dynamic body, spread over its shapes by volume. Ignored for others.
+    pub mass: f64,
+    /// Coulomb friction coefficient.
+    pub friction: f64,
+    pub restitution: f64,
+    /// Linear RGBA in 0..=1, for rendering.
+    pub color: [f32; 4],
+    /// Whether the gripper's `attach` grasp may hold it (RLBench's registered graspables).
+    pub graspable: bool,
+}
+
+/// A shape placed in its body's frame.
+#[derive(Debug, Clone)]
+pub struct Shape {
+    pub geometry: Geometry,
+    pub local_pose: Isometry3<f64>,
+}
+
+/// Primitive and mesh geometry. Cylinders and capsules stand along their local z axis.
+#[derive(Debug, Clone)]
+pub enum Geometry {
+    Cuboid {
+        half_extents: Vector3<f64>,
+    },
+    Sphere {
+        radius: f64,
+    },
+    Cylinder {
+        radius: f64,
+        half_height: f64,
+    },
+    Capsule {
+        radius: f64,
+        half_height: f64,
+    },
+    /// The convex hull of the points.
+    ConvexHull {
+        points: Vec<Point3<f64>>,
+    },
+    /// A triangle mesh; only for fixed or kinematic bodies (trimeshes have no volume).
+    TriMesh {
+        vertices: Vec<Point3<f64>>,
+        triangles: Vec<[u32; 3]>,
+    },
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ObjectJointKind {
+    Revolute,
+    Prismatic,
+}
+
+/// A one-DoF joint between two bodies of the scene. `parent` may be fixed; `child` is dynamic.
+#[derive(Debug, Clone)]
+pub struct ObjectJoint {
+    pub name: String,
+    pub kind: ObjectJointKind,
+    pub parent: String,
+    pub child: String,
+    /// The joint frame (origin on the hinge or slide line) in the parent body's frame. The child
+    /// body's declared `pose` is its pose at joint position 0.
+    pub frame_in_parent: Isometry3<f64>,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Position limits (rad or m).
+    pub limits: [f64; 2],
+    /// Position at the start of the episode (rad or m).
+    pub initial_position: f64,
+    /// Viscous damping (N*m*s/rad or N*s/m).
+    pub damping: f64,
+    /// Dry friction (N*m or N).
+    pub friction: f64,
+}
+
+/// A volume that detects bodies overlapping it, like RLBench's proximity sensors.
+#[derive(Debug, Clone)]
+pub struct Sensor {
+    pub name: String,
+    pub volume: SensorVolume,
+    /// Pose of the volume's centre, in the frame of `attached_to` (or the world when `None`).
+    pub pose: Isometry3<f64>,
+    /// A body the sensor moves with.
+    pub attached_to: Option<String>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SensorVolume {
+    Box {
+        half_extents: Vector3<f64>,
+    },
+    /// Along the sensor's local z.
+    Cylinder {
+        radius: f64,
+        half_height: f64,
+    },
+}
+
+impl Body {
+    /// A single-cuboid body, the commonest case.
+    pub fn cuboid(
+        name: &str,
+        kind: BodyKind,
+        pose: Isometry3<f64>,
+        half_extents: Vector3<f64>,
+    ) -> Body {
+        Body {
+            name: name.to_string(),
+            kind,
+            pose,
+            shapes: vec![Shape {
+                geometry: Geometry::Cuboid { half_extents },
+                local_pose: Isometry3::identity(),
+            }],
+            mass: 0.1,
+            friction: 0.5,
+            restitution: 0.0,
+            color: [0.6, 0.6, 0.6, 1.0],
+            graspable: false,
+        }
+    }
+
+    pub fn with_mass(mut self, mass: f64) -> Body {
+        self.mass = mass;
+        self
+    }
+
+    pub fn with_friction(mut self, friction: f64) -> Body {
+        self.friction = friction;
+        self
+    }
+
+    pub fn with_color(mut self, color: [f32; 4]) -> Body {
+        self.color = color;
+        self
+    }
+
+    pub fn graspable(mut self) -> Body {
+        self.graspable = true;
+        self
+    }
+}
