@@ -510,7 +510,44 @@ fn world_queries_answer_what_tasks_ask() {
         pose: Isometry3::translation(0.3, -0.3, 0.05),
         attached_to: None,
     });
+    // A drawer on a slide along x with damping and dry friction: pulled by nothing, it stays put.
+    scene.bodies.push(Body::cuboid(
+        "cabinet",
+        BodyKind::Fixed,
+        Isometry3::translation(0.6, -0.3, 0.2),
+        Vector3::new(0.05, 0.1, 0.05),
+    ));
+    scene.bodies.push(
+        Body::cuboid(
+            "drawer",
+            BodyKind::Dynamic,
+            Isometry3::translation(0.6, -0.3, 0.3),
+            Vector3::new(0.05, 0.05, 0.02),
+        )
+        .with_mass(0.5),
+    );
+    scene.joints.push(ObjectJoint {
+        name: "slide".into(),
+        kind: ObjectJointKind::Prismatic,
+        parent: "cabinet".into(),
+        child: "drawer".into(),
+        frame_in_parent: Isometry3::translation(0.0, 0.0, 0.1),
+        axis: Vector3::x(),
+        limits: [0.0, 0.2],
+        initial_position: 0.05,
+        damping: 1.0,
+        friction: 0.5,
+    });
     let mut world = World::new(&scene, SimConfig::default()).unwrap();
+    assert!(
+        (world.joint_position("slide").unwrap() - 0.05).abs() < 1e-5,
+        "initial slide position"
+    );
+    let drawer = world.body_pose("drawer").unwrap().translation.vector;
+    assert!(
+        (drawer - Vector3::new(0.65, -0.3, 0.3)).norm() < 1e-4,
+        "the drawer moved with its joint: {drawer:?}"
+    );
     assert!(
         (world.joint_position("hinge").unwrap() + 1.0).abs() < 1e-4,
         "initial hinge angle"
@@ -524,6 +561,10 @@ fn world_queries_answer_what_tasks_ask() {
         "the lid should fall shut onto its limit, at {angle}"
     );
     assert!(world.joint_velocity("hinge").unwrap().abs() < 0.5);
+    assert!(
+        (world.joint_position("slide").unwrap() - 0.05).abs() < 1e-3,
+        "the drawer slid on its own"
+    );
     assert!(world.in_sensor("zone", "puck"));
     assert!(!world.in_sensor("zone", "lid"));
     assert!(world.in_contact("puck", "table"));

@@ -20,6 +20,8 @@ use super::convert::{pose_from_rapier, pose_to_rapier, vec_to_rapier};
 #[derive(Debug, Clone, Copy)]
 pub struct JointSlot {
     pub handle: MultibodyJointHandle,
+    /// The joint's link in the arm multibody (fixed once the robot is built).
+    pub link: usize,
     pub axis: JointAxis,
     /// Index of the coordinate in the joint's 6-vector of coords (3 = AngX, 0 = LinX).
     pub coord: usize,
@@ -182,8 +184,10 @@ impl PandaSim {
             let handle = multibody_joints
                 .insert(parent, child, data, true)
                 .ok_or_else(|| format!("rapier refused joint '{}'", joint.name))?;
+            let link = multibody_joints.get(handle).expect("just inserted").1;
             slot_of[j] = Some(JointSlot {
                 handle,
+                link,
                 axis: joint_axis,
                 coord,
             });
@@ -220,18 +224,13 @@ impl PandaSim {
         Ok(sim)
     }
 
-    fn link_id(&self, joints: &MultibodyJointSet, slot: JointSlot) -> usize {
-        joints.get(slot.handle).expect("robot joint").1
-    }
-
     /// Motors, limits on torque, armature, damping and the finger coupling.
     fn configure_dofs(&mut self, joints: &mut MultibodyJointSet, config: &SimConfig) {
         let model = &self.kinematics.model;
-        let left = self.link_id(joints, self.fingers[0]);
-        let right = self.link_id(joints, self.fingers[1]);
+        let (left, right) = (self.fingers[0].link, self.fingers[1].link);
         let (mb, _) = joints.get_mut(self.arm[0].handle).expect("arm multibody");
         for (i, slot) in self.arm.iter().enumerate() {
-            let link_id = mb_link_id(mb, slot);
+            let link_id = slot.link;
             let effort = model.joints[model.joint_id(panda::ARM_JOINTS[i]).unwrap()]
                 .limits
                 .effort as f32;
@@ -241,7 +240,7 @@ impl PandaSim {
             mb.armature_mut()[assembly] = config.arm_armature;
         }
         for slot in &self.fingers {
-            let link_id = mb_link_id(mb, slot);
+            let link_id = slot.link;
             let link = mb.link_mut(link_id).expect("finger link");
             link.joint
                 .data
@@ -278,7 +277,7 @@ impl PandaSim {
             .chain(self.fingers.iter().map(|s| (*s, fingers)))
             .collect();
         for (slot, target) in all {
-            let link_id = mb_link_id(mb, &slot);
+            let link_id = slot.link;
             let link = mb.link(link_id).expect("robot link");
             let current = link.joint.coords()[slot.coord];
             displacement[link.assembly_id()] = target as f32 - current;
@@ -300,7 +299,7 @@ impl PandaSim {
     ) {
         let (mb, _) = joints.get_mut(self.arm[0].handle).expect("arm multibody");
         for (i, slot) in self.arm.iter().enumerate() {
-            let link_id = mb_link_id(mb, slot);
+            let link_id = slot.link;
             let link = mb.link_mut(link_id).expect("arm link");
             link.joint.data.set_motor(
                 slot.axis,
@@ -311,7 +310,7 @@ impl PandaSim {
             );
         }
         for slot in &self.fingers {
-            let link_id = mb_link_id(mb, slot);
+            let link_id = slot.link;
             let link = mb.link_mut(link_id).expect("finger link");
             link.joint.data.set_motor_position(
                 slot.axis,
@@ -326,14 +325,14 @@ impl PandaSim {
     pub fn arm_positions(&self, joints: &MultibodyJointSet) -> [f64; 7] {
         let (mb, _) = joints.get(self.arm[0].handle).expect("arm multibody");
         self.arm
-            .map(|slot| mb.link(mb_link_id(mb, &slot)).unwrap().joint.coords()[slot.coord] as f64)
+            .map(|slot| mb.link(slot.link).unwrap().joint.coords()[slot.coord] as f64)
     }
 
     /// Arm joint velocities (rad/s).
     pub fn arm_velocities(&self, joints: &MultibodyJointSet) -> [f64; 7] {
         let (mb, _) = joints.get(self.arm[0].handle).expect("arm multibody");
         self.arm.map(|slot| {
-            let link = mb.link(mb_link_id(mb, &slot)).unwrap();
+            let link = mb.link(slot.link).unwrap();
             mb.joint_velocity(link)[0] as f64
         })
     }
@@ -342,7 +341,7 @@ impl PandaSim {
     pub fn finger_positions(&self, joints: &MultibodyJointSet) -> [f64; 2] {
         let (mb, _) = joints.get(self.arm[0].handle).expect("arm multibody");
         self.fingers
-            .map(|slot| mb.link(mb_link_id(mb, &slot)).unwrap().joint.coords()[slot.coord] as f64)
+            .map(|slot| mb.link(slot.link).unwrap().joint.coords()[slot.coord] as f64)
     }
 
     /// A URDF link's world pose, from the simulated bodies.
@@ -354,14 +353,6 @@ impl PandaSim {
     pub fn tcp_pose(&self, bodies: &RigidBodySet) -> Isometry3<f64> {
         pose_from_rapier(bodies[self.hand_body].position()) * self.tcp_in_hand_body
     }
-}
-
-fn mb_link_id(mb: &Multibody, slot: &JointSlot) -> usize {
-    // A multibody joint handle is its child body's handle; find that body's link.
-    mb.links()
-        .find(|l| l.rigid_body_handle().0 == slot.handle.0)
-        .map(|l| l.link_id())
-        .expect("joint belongs to the arm multibody")
 }
 
 /// A rapier shape for URDF geometry, with the rotation that maps rapier's axis conventions onto

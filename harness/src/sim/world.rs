@@ -270,6 +270,20 @@ impl World {
 
     fn check_health(&self) -> Result<(), SimError> {
         let time = self.time();
+        // rapier disables bodies that went non-finite during the step and restores their last
+        // valid pose; for an episode that is a divergence all the same.
+        let quarantine = self.physics.quarantine();
+        if let Some(&body) = quarantine.bodies().first() {
+            return Err(SimError::NonFinite {
+                time,
+                body: self.body_name(body),
+            });
+        }
+        if let Some(&collider) = quarantine.colliders().first() {
+            let body = self.physics.colliders[collider].parent();
+            let name = body.map_or_else(|| "a collider".to_string(), |b| self.body_name(b));
+            return Err(SimError::NonFinite { time, body: name });
+        }
         let radius = self.config.workspace_radius as f32;
         for (handle, body) in self.physics.bodies.iter() {
             if !body.is_dynamic() {
@@ -606,5 +620,62 @@ impl WorldView for World {
             None => sensor.pose,
         };
         self.overlaps(handle, sensor.shape.as_ref(), &pose)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::scenes;
+
+    fn world_with_cube() -> World {
+        let mut scene = scenes::robot_on_table(robots::panda::READY);
+        scene.bodies.push(tasks::Body::cuboid(
+            "cube",
+            BodyKind::Dynamic,
+            Isometry3::translation(0.5, 0.3, 0.03),
+            nalgebra::Vector3::new(0.025, 0.025, 0.025),
+        ));
+        World::new(&scene, SimConfig::default()).unwrap()
+    }
+
+    fn cube(world: &mut World) -> &mut RigidBody {
+        let handle = world.body("cube").unwrap().handle;
+        &mut world.physics.bodies[handle]
+    }
+
+    #[test]
+    fn a_non_finite_state_is_an_error_naming_the_body() {
+        let mut world = world_with_cube();
+        world.step_control().unwrap();
+        cube(&mut world).set_linvel(rapier3d::math::Vector::new(f32::NAN, 0.0, 0.0), true);
+        match world.step_physics() {
+            Err(SimError::NonFinite { body, .. }) => assert!(body.contains("cube"), "{body}"),
+            other => panic!("expected NonFinite, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn an_exploding_velocity_is_an_error() {
+        let mut world = world_with_cube();
+        cube(&mut world).set_angvel(rapier3d::math::Vector::new(0.0, 0.0, 500.0), true);
+        assert!(matches!(
+            world.check_health(),
+            Err(SimError::Exploding { .. })
+        ));
+        let mut world = world_with_cube();
+        cube(&mut world).set_linvel(rapier3d::math::Vector::new(40.0, 0.0, 0.0), true);
+        assert!(matches!(
+            world.check_health(),
+            Err(SimError::Exploding { .. })
+        ));
+    }
+
+    #[test]
+    fn a_healthy_world_passes() {
+        let mut world = world_with_cube();
+        for _ in 0..20 {
+            world.step_control().unwrap();
+        }
     }
 }
