@@ -9,6 +9,7 @@ use serde::Serialize;
 use tasks::WorldView;
 
 use crate::failure::Failure;
+use crate::render::{self, CameraRequest, Outputs, Renderer};
 use crate::sim::{scenes, SimConfig, World};
 
 #[derive(Debug, Subcommand)]
@@ -17,6 +18,23 @@ pub enum BenchCommand {
     /// sinusoidal joint targets). Pin it to one core to compare with the anchors:
     /// `taskset -c 0 harness bench sim`.
     Sim(SimBenchArgs),
+    /// Renders/s of the anchor scene's front camera at 128x128 RGB, of front + wrist per call, and
+    /// control steps/s with one render each (the anchors' "lean" figures). Pin it to one core to
+    /// compare: `taskset -c 0 harness bench render`.
+    Render(RenderBenchArgs),
+}
+
+#[derive(Debug, Args)]
+pub struct RenderBenchArgs {
+    #[arg(long, default_value_t = 5)]
+    pub repeats: usize,
+    /// Wall seconds per repeat.
+    #[arg(long, default_value_t = 1.0)]
+    pub seconds: f64,
+    #[arg(long, default_value_t = 128)]
+    pub size: u32,
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Debug, Args)]
@@ -93,6 +111,7 @@ pub struct SimBenchResult {
 
 pub fn run(command: BenchCommand) -> Result<(), Failure> {
     match command {
+        BenchCommand::Render(args) => bench_render(&args),
         BenchCommand::Sim(args) => {
             if args.repeats == 0 || !(args.seconds.is_finite() && args.seconds > 0.0) {
                 return Err(Failure::Input(
@@ -243,4 +262,135 @@ fn peak_rss_mib() -> Option<f64> {
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kib / 1024.0)
+}
+
+#[derive(Debug, Serialize)]
+struct RenderBenchResult {
+    adapter: render::gpu::AdapterReport,
+    image_size: u32,
+    /// Front camera, RGB only, read back to the CPU.
+    front_rgb_renders_per_s: Spread,
+    /// Front and wrist cameras in one call, RGB only: calls per second.
+    front_and_wrist_renders_per_s: Spread,
+    /// Front camera with RGB, depth and segmentation.
+    front_rgb_depth_segmentation_renders_per_s: Spread,
+    /// One front RGB render plus one control step of physics at the anchors' settings (dt 2 ms,
+    /// 25 substeps), the anchors' "control steps / s, lean render".
+    control_steps_with_render_per_s: Spread,
+    repeats: usize,
+}
+
+fn timed(seconds: f64, mut work: impl FnMut() -> Result<(), Failure>) -> Result<f64, Failure> {
+    let started = Instant::now();
+    let mut count = 0u64;
+    while started.elapsed().as_secs_f64() < seconds {
+        work()?;
+        count += 1;
+    }
+    Ok(count as f64 / started.elapsed().as_secs_f64())
+}
+
+fn bench_render(args: &RenderBenchArgs) -> Result<(), Failure> {
+    if args.repeats == 0
+        || !(args.seconds.is_finite() && args.seconds > 0.0)
+        || args.size == 0
+        || args.size > 4096
+    {
+        return Err(Failure::Input(
+            "--repeats must be >= 1, --seconds > 0 and --size in 1..=4096".to_string(),
+        ));
+    }
+    let fail = |e: String| Failure::Negative(e);
+    let anchor = SimConfig {
+        physics_hz: 500.0,
+        ..SimConfig::default()
+    };
+    let mut world = World::new(&scenes::anchor_scene(), anchor).map_err(|e| fail(e.to_string()))?;
+    let gpu = render::gpu::open(None).map_err(|e| fail(e.to_string()))?;
+    let mut renderer = Renderer::new(gpu);
+    renderer.load(&world).map_err(|e| fail(e.to_string()))?;
+    let camera = |name: &str| CameraRequest {
+        name: name.to_string(),
+        width: args.size,
+        height: args.size,
+    };
+    let front = [camera("front")];
+    let both = [camera("front"), camera("wrist")];
+    // Warm up: the first frames compile shaders and allocate targets.
+    for _ in 0..5 {
+        renderer
+            .render(&world, &both, Outputs::ALL)
+            .map_err(|e| fail(e.to_string()))?;
+    }
+    let (mut one, mut two, mut all, mut control) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+    let mut never = |_: &World| false;
+    for _ in 0..args.repeats {
+        one.push(timed(args.seconds, || {
+            renderer
+                .render(&world, &front, Outputs::RGB)
+                .map(|_| ())
+                .map_err(|e| fail(e.to_string()))
+        })?);
+        two.push(timed(args.seconds, || {
+            renderer
+                .render(&world, &both, Outputs::RGB)
+                .map(|_| ())
+                .map_err(|e| fail(e.to_string()))
+        })?);
+        all.push(timed(args.seconds, || {
+            renderer
+                .render(&world, &front, Outputs::ALL)
+                .map(|_| ())
+                .map_err(|e| fail(e.to_string()))
+        })?);
+        control.push(timed(args.seconds, || {
+            let q = q_target(world.time());
+            let action = [q[0], q[1], q[2], q[3], q[4], q[5], q[6], 1.0];
+            world
+                .act(ActionMode::JointPosition, &action, &mut never)
+                .map_err(|e| fail(e.to_string()))?;
+            renderer
+                .render(&world, &front, Outputs::RGB)
+                .map(|_| ())
+                .map_err(|e| fail(e.to_string()))
+        })?);
+    }
+    let result = RenderBenchResult {
+        adapter: renderer.adapter().clone(),
+        image_size: args.size,
+        front_rgb_renders_per_s: Spread::of(one),
+        front_and_wrist_renders_per_s: Spread::of(two),
+        front_rgb_depth_segmentation_renders_per_s: Spread::of(all),
+        control_steps_with_render_per_s: Spread::of(control),
+        repeats: args.repeats,
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&result).expect("serialisable")
+        );
+    } else {
+        let a = &result.adapter;
+        println!("harness bench render: anchor scene, {}x{}, {} on {} ({}); min / median / max of {} repeats", args.size, args.size, a.name, a.backend, a.device_type, args.repeats);
+        let row = |label: &str, s: &Spread| {
+            println!(
+                "  {label:<44} {:>8.1} / {:>8.1} / {:>8.1}",
+                s.min, s.median, s.max
+            )
+        };
+        row("front RGB renders/s", &result.front_rgb_renders_per_s);
+        row(
+            "front + wrist RGB (one call) per s",
+            &result.front_and_wrist_renders_per_s,
+        );
+        row(
+            "front RGB + depth + segmentation per s",
+            &result.front_rgb_depth_segmentation_renders_per_s,
+        );
+        row(
+            "control steps/s (1 render + 25 substeps)",
+            &result.control_steps_with_render_per_s,
+        );
+    }
+    Ok(())
 }

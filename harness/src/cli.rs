@@ -36,9 +36,13 @@ pub enum Command {
     /// Inspect a robot description: the built-in Franka Panda or your own URDF.
     #[command(subcommand)]
     Robot(RobotCommand),
-    /// Benchmarks: `harness bench sim` times the physics on the anchor scene.
+    /// Benchmarks: `harness bench sim` times the physics, `harness bench render` the renderer.
     #[command(subcommand)]
     Bench(crate::bench::BenchCommand),
+    /// Check that rendering works here: adapter, backend, driver and a test render's time.
+    Doctor(crate::render_cmd::DoctorArgs),
+    /// Render a scene's cameras to PNG files (RGB, depth in millimetres, segmentation).
+    Render(crate::render_cmd::RenderArgs),
 }
 
 #[derive(Debug, Args)]
@@ -52,6 +56,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Robot(command)) => robot_cmd::run(command),
         Some(Command::Bench(command)) => crate::bench::run(command),
+        Some(Command::Doctor(args)) => crate::render_cmd::doctor(args),
+        Some(Command::Render(args)) => crate::render_cmd::render(args),
         Some(Command::Run(args)) => evaluate(args),
         None => evaluate(cli.run),
     }

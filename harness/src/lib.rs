@@ -7,5 +7,7 @@ pub mod bench;
 pub mod cli;
 pub mod failure;
 pub mod logging;
+pub mod render;
+pub mod render_cmd;
 pub mod robot_cmd;
 pub mod sim;

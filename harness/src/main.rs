@@ -3,6 +3,15 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
+    // Without a session (XDG_RUNTIME_DIR unset, as on CI and servers), Mesa's Vulkan device-select
+    // layer prints an error per Vulkan instance while probing Wayland; it only orders devices, which
+    // the renderer does itself. Set before any thread exists.
+    if std::env::var_os("XDG_RUNTIME_DIR").is_none()
+        && std::env::var_os("NODEVICE_SELECT").is_none()
+    {
+        // SAFETY: single-threaded here, at the top of main.
+        unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
+    }
     let cli = harness::cli::Cli::parse();
     harness::logging::init(cli.verbose);
     match harness::cli::run(cli) {

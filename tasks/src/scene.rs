@@ -11,6 +11,106 @@ pub struct Scene {
     /// Revolute and prismatic joints between bodies (lids, doors, seats, drawers, plugs).
     pub joints: Vec<ObjectJoint>,
     pub sensors: Vec<Sensor>,
+    /// The cameras a policy may observe through.
+    pub cameras: Vec<CameraSpec>,
+}
+
+/// What a camera is fixed to.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CameraMount {
+    World,
+    /// A robot link by its URDF name (the wrist camera rides on `panda_hand_tcp`).
+    RobotLink(String),
+}
+
+/// A pinhole camera. Its frame follows the OpenCV convention: x right, y down, z along the view.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CameraSpec {
+    pub name: String,
+    pub mount: CameraMount,
+    /// The camera frame in the mount's frame.
+    pub pose: Isometry3<f64>,
+    /// Vertical field of view (rad).
+    pub fov_y: f64,
+    /// Clipping range (m).
+    pub near: f64,
+    pub far: f64,
+}
+
+impl CameraSpec {
+    /// A world-fixed camera at `eye` looking at `target`, image up as close to world +z as possible.
+    pub fn looking_at(name: &str, eye: Point3<f64>, target: Point3<f64>, fov_y: f64) -> CameraSpec {
+        let forward = (target - eye).normalize();
+        let up = if forward.cross(&Vector3::z()).norm() < 1e-6 {
+            Vector3::x()
+        } else {
+            Vector3::z()
+        };
+        let right = forward.cross(&up).normalize();
+        let down = forward.cross(&right);
+        let rotation = nalgebra::Rotation3::from_basis_unchecked(&[right, down, forward]);
+        CameraSpec {
+            name: name.to_string(),
+            mount: CameraMount::World,
+            pose: Isometry3::from_parts(
+                eye.into(),
+                nalgebra::UnitQuaternion::from_rotation_matrix(&rotation),
+            ),
+            fov_y,
+            near: 0.01,
+            far: 10.0,
+        }
+    }
+}
+
+/// RLBench's five cameras for a table top at `table_z`. The wrist camera is decoded from RLBench's
+/// Panda (`cam_wrist`: tip (-0.050, 0.002, -0.092), 60 degrees). The front camera follows the values
+/// seen in third-party code (position (1.35, 0, 1.58), 40 degrees). RLBench's `task_design.ttt`, which
+/// places the shoulder and overhead cameras, is not public: those poses are this project's estimate
+/// (over each shoulder and above the workspace, looking at the workspace centre).
+pub fn rlbench_cameras(table_z: f64) -> Vec<CameraSpec> {
+    let centre = Point3::new(0.25, 0.0, table_z);
+    let lift = table_z - 0.752;
+    let deg = std::f64::consts::PI / 180.0;
+    vec![
+        CameraSpec::looking_at(
+            "front",
+            Point3::new(1.35, 0.0, 1.58 + lift),
+            centre,
+            40.0 * deg,
+        ),
+        CameraSpec::looking_at(
+            "overhead",
+            Point3::new(0.25, 0.0, 2.2 + lift),
+            centre,
+            40.0 * deg,
+        ),
+        CameraSpec::looking_at(
+            "left_shoulder",
+            Point3::new(-0.2, 0.45, 1.75 + lift),
+            centre,
+            40.0 * deg,
+        ),
+        CameraSpec::looking_at(
+            "right_shoulder",
+            Point3::new(-0.2, -0.45, 1.75 + lift),
+            centre,
+            40.0 * deg,
+        ),
+        wrist_camera(),
+    ]
+}
+
+/// RLBench's `cam_wrist` on the TCP, looking along the approach direction.
+pub fn wrist_camera() -> CameraSpec {
+    CameraSpec {
+        name: "wrist".to_string(),
+        mount: CameraMount::RobotLink("panda_hand_tcp".to_string()),
+        pose: Isometry3::translation(-0.050, 0.002, -0.092),
+        fov_y: 60.0_f64.to_radians(),
+        near: 0.01,
+        far: 10.0,
+    }
 }
 
 /// Where the Franka Panda stands and how it starts.

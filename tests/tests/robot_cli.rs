@@ -238,3 +238,101 @@ fn bench_sim_reports_rates_with_their_settings() {
     let output = harness(&["bench", "sim", "--repeats", "0"]);
     assert_eq!(output.status.code(), Some(2));
 }
+
+#[test]
+fn doctor_names_the_adapter_and_times_a_render() {
+    let output = harness(&["doctor", "--json"]);
+    if !output.status.success() {
+        // No adapter here: the message must say what to install, and CI (which has Mesa) must not.
+        assert!(
+            std::env::var("HARNESS_RENDER_BACKENDS").is_err(),
+            "doctor failed on CI: {}",
+            stderr(&output)
+        );
+        assert!(
+            stderr(&output).contains("mesa-vulkan-drivers"),
+            "{}",
+            stderr(&output)
+        );
+        return;
+    }
+    let report: Value = serde_json::from_str(&stdout(&output)).unwrap();
+    assert!(!report["adapter"]["name"].as_str().unwrap().is_empty());
+    assert!(report["render_ms_median_of_20"].as_f64().unwrap() > 0.0);
+    assert!(
+        report["image"].as_str().unwrap().starts_with("ok"),
+        "{report}"
+    );
+}
+
+#[test]
+fn render_writes_rgb_depth_and_segmentation_pngs() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("renders");
+    let output = harness(&[
+        "render",
+        "--scene",
+        "anchor",
+        "--camera",
+        "all",
+        "--size",
+        "96",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    if !output.status.success() && std::env::var("HARNESS_RENDER_BACKENDS").is_err() {
+        return; // no adapter on this machine; doctor_names_the_adapter... checks the message
+    }
+    assert!(output.status.success(), "{}", stderr(&output));
+    for camera in ["front", "wrist"] {
+        for kind in ["rgb", "depth", "segmentation"] {
+            let path = out.join(format!("{camera}_{kind}.png"));
+            assert!(
+                path.metadata().map(|m| m.len() > 100).unwrap_or(false),
+                "{} missing",
+                path.display()
+            );
+        }
+    }
+    let meta: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("scene.json")).unwrap()).unwrap();
+    assert_eq!(meta["segmentation_ids"]["64"], "table");
+    assert_eq!(meta["cameras"][0]["intrinsics"]["width"], 96);
+    let bad = harness(&[
+        "render",
+        "--camera",
+        "ceiling",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(stderr(&bad).contains("front, wrist"), "{}", stderr(&bad));
+}
+
+#[test]
+fn bench_render_reports_renders_per_second() {
+    let output = harness(&[
+        "bench",
+        "render",
+        "--repeats",
+        "1",
+        "--seconds",
+        "0.2",
+        "--json",
+    ]);
+    if !output.status.success() && std::env::var("HARNESS_RENDER_BACKENDS").is_err() {
+        return;
+    }
+    assert!(output.status.success(), "{}", stderr(&output));
+    let report: Value = serde_json::from_str(&stdout(&output)).unwrap();
+    for key in [
+        "front_rgb_renders_per_s",
+        "front_and_wrist_renders_per_s",
+        "control_steps_with_render_per_s",
+    ] {
+        assert!(
+            report[key]["median"].as_f64().unwrap() > 1.0,
+            "{key}: {report}"
+        );
+    }
+}

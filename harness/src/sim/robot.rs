@@ -357,7 +357,9 @@ impl PandaSim {
 
 /// A rapier shape for URDF geometry, with the rotation that maps rapier's axis conventions onto
 /// URDF's (rapier cylinders stand along y, URDF's along z).
-fn robot_shape(geometry: &RobotGeometry) -> Result<(SharedShape, Isometry3<f64>), String> {
+pub(crate) fn robot_shape(
+    geometry: &RobotGeometry,
+) -> Result<(SharedShape, Isometry3<f64>), String> {
     let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
     Ok(match geometry {
         RobotGeometry::Box { size } => (

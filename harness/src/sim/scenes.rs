@@ -1,8 +1,9 @@
 //! Small scenes the engine itself needs: the performance anchor and test benches. Task scenes live in
 //! the `tasks` crate.
 
+use nalgebra::Point3;
 use nalgebra::{Isometry3, Vector3};
-use tasks::{Body, BodyKind, RobotPlacement, Scene};
+use tasks::{wrist_camera, Body, BodyKind, CameraSpec, RobotPlacement, Scene};
 
 /// `../shared/anchors/README.md`: the Panda on a table top at z = 0.40, five free 5 cm cubes of
 /// 0.1 kg in front of it. The same scene PyBullet and MuJoCo are timed on.
@@ -45,6 +46,16 @@ pub fn anchor_scene() -> Scene {
         bodies,
         joints: Vec::new(),
         sensors: Vec::new(),
+        // The anchors' front camera: (1.50, 0, 1.05) looking at (0.30, 0, 0.55), 45 degrees.
+        cameras: vec![
+            CameraSpec::looking_at(
+                "front",
+                Point3::new(1.50, 0.0, 1.05),
+                Point3::new(0.30, 0.0, 0.55),
+                45f64.to_radians(),
+            ),
+            wrist_camera(),
+        ],
     }
 }
 
@@ -64,5 +75,14 @@ pub fn robot_on_table(arm_joints: [f64; 7]) -> Scene {
         )],
         joints: Vec::new(),
         sensors: Vec::new(),
+        cameras: vec![
+            CameraSpec::looking_at(
+                "front",
+                Point3::new(1.5, 0.0, 0.9),
+                Point3::new(0.3, 0.0, 0.2),
+                45f64.to_radians(),
+            ),
+            wrist_camera(),
+        ],
     }
 }

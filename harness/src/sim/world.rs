@@ -67,7 +67,23 @@ pub struct World {
     physics_steps: u64,
     /// Actions rejected by the sanitising rule (wrong length, NaN or infinity).
     pub rejected_actions: u64,
+    /// The scene's cameras.
+    pub cameras: Vec<tasks::CameraSpec>,
 }
+
+/// One shape to draw: its body, its pose in the body frame, colour and segmentation id.
+#[derive(Clone)]
+pub struct RenderPart {
+    pub body: RigidBodyHandle,
+    pub shape: SharedShape,
+    pub local: Isometry3<f64>,
+    pub color: [f32; 4],
+    pub segment: u32,
+    pub label: String,
+}
+
+/// Segmentation ids: robot link `i` is `1 + i`; scene body `j` is `SCENE_SEGMENT_BASE + j`.
+pub const SCENE_SEGMENT_BASE: u32 = 64;
 
 impl World {
     pub fn new(scene: &Scene, config: SimConfig) -> Result<World, SimError> {
@@ -228,6 +244,7 @@ impl World {
             attached: Vec::new(),
             physics_steps: 0,
             rejected_actions: 0,
+            cameras: scene.cameras.clone(),
         };
         world.controller.apply(
             &world.robot,
@@ -401,6 +418,69 @@ impl World {
             intersection_test(collider.position(), collider.shape(), &volume_pose, shape)
                 .map(|hit| hit.intersecting)
                 .unwrap_or(false)
+        })
+    }
+
+    /// Every visual shape: the robot's URDF visuals, then each scene body's collision shapes.
+    pub fn render_parts(&self) -> Vec<RenderPart> {
+        let mut parts = Vec::new();
+        let model = &self.robot.kinematics.model;
+        for (link_id, link) in model.links.iter().enumerate() {
+            let (body, offset) = self.robot.link_bodies[link_id];
+            for visual in &link.visuals {
+                match super::robot::robot_shape(&visual.geometry) {
+                    Ok((shape, fix)) => parts.push(RenderPart {
+                        body,
+                        shape,
+                        local: offset * visual.origin * fix,
+                        color: visual
+                            .rgba
+                            .map_or([0.7, 0.7, 0.7, 1.0], |c| c.map(|v| v as f32)),
+                        segment: 1 + link_id as u32,
+                        label: link.name.clone(),
+                    }),
+                    Err(e) => tracing::warn!("link '{}' visual not rendered: {e}", link.name),
+                }
+            }
+        }
+        for (j, body) in self.bodies.iter().enumerate() {
+            for &c in self.physics.bodies[body.handle].colliders() {
+                let collider = &self.physics.colliders[c];
+                let local = collider
+                    .position_wrt_parent()
+                    .copied()
+                    .unwrap_or(rapier3d::math::Pose::IDENTITY);
+                parts.push(RenderPart {
+                    body: body.handle,
+                    shape: collider.shared_shape().clone(),
+                    local: pose_from_rapier(&local),
+                    color: body.color,
+                    segment: SCENE_SEGMENT_BASE + j as u32,
+                    label: body.name.clone(),
+                });
+            }
+        }
+        parts
+    }
+
+    /// A scene camera at its current pose with intrinsics for `width` x `height` pixels.
+    pub fn camera_view(
+        &self,
+        name: &str,
+        width: u32,
+        height: u32,
+    ) -> Option<crate::render::CameraView> {
+        let spec = self.cameras.iter().find(|c| c.name == name)?;
+        let mount = match &spec.mount {
+            tasks::CameraMount::World => Isometry3::identity(),
+            tasks::CameraMount::RobotLink(link) => self.link_pose(link)?,
+        };
+        Some(crate::render::CameraView {
+            name: spec.name.clone(),
+            pose: mount * spec.pose,
+            intrinsics: crate::render::Intrinsics::from_fov(width, height, spec.fov_y),
+            near: spec.near,
+            far: spec.far,
         })
     }
 

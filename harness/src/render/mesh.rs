@@ -1,0 +1,104 @@
+//! Collision and visual shapes as flat-shaded triangles for the renderer.
+
+use nalgebra::{Isometry3, Point3, Vector3};
+use rapier3d::prelude::SharedShape;
+
+/// One vertex as the shader reads it: position and normal in the body frame, sRGB-ready linear
+/// colour packed as RGBA8, the body's transform slot and its segmentation id.
+#[repr(C)]
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Vertex {
+    pub position: [f32; 3],
+    pub normal: [f32; 3],
+    pub color: u32,
+    pub body: u32,
+    pub segment: u32,
+}
+
+pub const VERTEX_SIZE: u64 = std::mem::size_of::<Vertex>() as u64;
+
+/// Subdivisions of round shapes: enough for 128 px images, few enough for a software rasteriser.
+const ROUND_SUBDIVISIONS: u32 = 16;
+
+pub fn pack_color(rgba: [f32; 4]) -> u32 {
+    let c = rgba.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u32);
+    c[0] | (c[1] << 8) | (c[2] << 16) | (c[3] << 24)
+}
+
+/// Triangles of `shape`, placed by `local` (shape in body frame), with outward face normals.
+pub fn tessellate(
+    shape: &SharedShape,
+    local: &Isometry3<f64>,
+    color: [f32; 4],
+    body: u32,
+    segment: u32,
+    out: &mut Vec<Vertex>,
+) {
+    let (points, triangles): (Vec<[f32; 3]>, Vec<[u32; 3]>) = if let Some(c) = shape.as_cuboid() {
+        convert(c.to_trimesh())
+    } else if let Some(b) = shape.as_ball() {
+        convert(b.to_trimesh(ROUND_SUBDIVISIONS, ROUND_SUBDIVISIONS / 2))
+    } else if let Some(c) = shape.as_capsule() {
+        convert(c.to_trimesh(ROUND_SUBDIVISIONS, ROUND_SUBDIVISIONS / 2))
+    } else if let Some(c) = shape.as_cylinder() {
+        convert(c.to_trimesh(ROUND_SUBDIVISIONS))
+    } else if let Some(c) = shape.as_convex_polyhedron() {
+        convert(c.to_trimesh())
+    } else if let Some(m) = shape.as_trimesh() {
+        (
+            m.vertices().iter().map(|v| [v.x, v.y, v.z]).collect(),
+            m.indices().to_vec(),
+        )
+    } else {
+        tracing::warn!("a shape of type {:?} is not rendered", shape.shape_type());
+        return;
+    };
+    let to_body = |p: [f32; 3]| local * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
+    let centroid = points
+        .iter()
+        .fold(Vector3::zeros(), |acc, p| acc + to_body(*p).coords)
+        / points.len().max(1) as f64;
+    let color = pack_color(color);
+    for tri in triangles {
+        let [a, b, c] = tri.map(|i| to_body(points[i as usize]));
+        let mut normal = (b - a).cross(&(c - a));
+        if normal.norm() < 1e-12 {
+            continue;
+        }
+        normal.normalize_mut();
+        // Primitives are convex: face normals point away from the centre.
+        let centre = (a.coords + b.coords + c.coords) / 3.0;
+        if normal.dot(&(centre - centroid)) < 0.0 {
+            normal = -normal;
+        }
+        let n = [normal.x as f32, normal.y as f32, normal.z as f32];
+        for p in [a, b, c] {
+            out.push(Vertex {
+                position: [p.x as f32, p.y as f32, p.z as f32],
+                normal: n,
+                color,
+                body,
+                segment,
+            });
+        }
+    }
+}
+
+fn convert<V: Into<[f32; 3]>>(
+    (points, triangles): (Vec<V>, Vec<[u32; 3]>),
+) -> (Vec<[f32; 3]>, Vec<[u32; 3]>) {
+    (points.into_iter().map(Into::into).collect(), triangles)
+}
+
+pub fn vertex_bytes(vertices: &[Vertex]) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(vertices.len() * VERTEX_SIZE as usize);
+    for v in vertices {
+        for f in v.position.iter().chain(&v.normal) {
+            bytes.extend_from_slice(&f.to_le_bytes());
+        }
+        for u in [v.color, v.body, v.segment] {
+            bytes.extend_from_slice(&u.to_le_bytes());
+        }
+    }
+    bytes
+}

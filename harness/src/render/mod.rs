@@ -1,0 +1,18 @@
+//! Off-screen rendering with wgpu: cameras, RGB, metric depth and segmentation, headless on a GPU
+//! or on Mesa's software rasterisers (GL llvmpipe, Vulkan lavapipe).
+//!
+//! - [`gpu`]: adapter and device selection (`WGPU_BACKEND` honoured) with errors that say what to
+//!   install;
+//! - [`renderer`]: the renderer of a [`crate::sim::World`];
+//! - [`camera`]: intrinsics, extrinsics and projection;
+//! - [`mesh`]: shapes as triangles; [`image`]: PNG output.
+
+pub mod camera;
+pub mod gpu;
+pub mod image;
+pub mod mesh;
+pub mod renderer;
+
+pub use camera::{CameraView, Intrinsics};
+pub use gpu::{Gpu, RenderError};
+pub use renderer::{CameraRequest, Frame, Outputs, Renderer};

@@ -1,0 +1,395 @@
+//! The renderer on every available backend (GL llvmpipe and Vulkan lavapipe on CI): golden images,
+//! depth, segmentation, the wrist camera, and renderers on parallel threads.
+//!
+//! `HARNESS_RENDER_BACKENDS=gl,vulkan` names the backends that must work (CI sets it); without it,
+//! the tests use whichever of the two open and say so when none does. `UPDATE_GOLDEN=1` rewrites the
+//! golden images from the GL backend.
+
+use std::path::{Path, PathBuf};
+
+use harness::render::{self, CameraRequest, Frame, Outputs, Renderer};
+use harness::sim::world::SCENE_SEGMENT_BASE;
+use harness::sim::{scenes, SimConfig, World};
+use nalgebra::{Isometry3, Point3, Vector3};
+use policy::ActionMode;
+use tasks::{Body, BodyKind, CameraSpec, WorldView};
+
+const SIZE: u32 = 128;
+
+fn backends() -> Vec<(&'static str, wgpu::Backends)> {
+    let all = [
+        ("gl", wgpu::Backends::GL),
+        ("vulkan", wgpu::Backends::VULKAN),
+    ];
+    match std::env::var("HARNESS_RENDER_BACKENDS") {
+        Ok(list) => {
+            let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
+            all.into_iter()
+                .filter(|(name, _)| wanted.contains(name))
+                .collect()
+        }
+        Err(_) => all
+            .into_iter()
+            .filter(|(name, b)| {
+                let ok = render::gpu::open(Some(*b)).is_ok();
+                if !ok {
+                    eprintln!(
+                        "render tests: backend {name} unavailable here, skipped (CI requires it)"
+                    );
+                }
+                ok
+            })
+            .collect(),
+    }
+}
+
+/// `WGPU_BACKEND` would override the backend a test asks for; the tests choose it themselves.
+fn open(backend: wgpu::Backends) -> Renderer {
+    assert!(
+        std::env::var("WGPU_BACKEND").is_err(),
+        "unset WGPU_BACKEND for the render tests; HARNESS_RENDER_BACKENDS picks them"
+    );
+    Renderer::new(
+        render::gpu::open(Some(backend)).expect("backend required by HARNESS_RENDER_BACKENDS"),
+    )
+}
+
+fn render_one(renderer: &mut Renderer, world: &World, camera: &str, outputs: Outputs) -> Frame {
+    renderer.load(world).unwrap();
+    let request = [CameraRequest {
+        name: camera.to_string(),
+        width: SIZE,
+        height: SIZE,
+    }];
+    renderer.render(world, &request, outputs).unwrap().remove(0)
+}
+
+fn golden_path(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/golden")
+        .join(format!("{name}.png"))
+}
+
+/// Why two images differ beyond driver noise, or `None` when they match: at most 1% of pixels may
+/// differ by more than 24 levels in a channel, and the mean difference must stay under 2 levels.
+fn compare(got: &[u8], want: &[u8]) -> Option<String> {
+    if got.len() != want.len() {
+        return Some(format!(
+            "sizes differ: {} vs {} bytes",
+            got.len(),
+            want.len()
+        ));
+    }
+    let pixels = got.len() / 3;
+    let mut far = 0;
+    let mut total = 0u64;
+    for (a, b) in got.chunks_exact(3).zip(want.chunks_exact(3)) {
+        let d = (0..3)
+            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs())
+            .max()
+            .unwrap();
+        total += (0..3)
+            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs() as u64)
+            .sum::<u64>();
+        if d > 24 {
+            far += 1;
+        }
+    }
+    let mean = total as f64 / (pixels * 3) as f64;
+    if far * 100 > pixels || mean > 2.0 {
+        Some(format!(
+            "{far} of {pixels} pixels differ by more than 24 levels; mean difference {mean:.2}"
+        ))
+    } else {
+        None
+    }
+}
+
+fn golden_scenes() -> Vec<(&'static str, tasks::Scene, &'static str)> {
+    vec![
+        ("anchor_front", scenes::anchor_scene(), "front"),
+        ("anchor_wrist", scenes::anchor_scene(), "wrist"),
+        (
+            "robot_front",
+            scenes::robot_on_table(robots::panda::RLBENCH_START),
+            "front",
+        ),
+    ]
+}
+
+#[test]
+fn golden_images_match_on_every_backend() {
+    let update = std::env::var("UPDATE_GOLDEN").is_ok();
+    for (backend_name, backend) in backends() {
+        let mut renderer = open(backend);
+        for (name, scene, camera) in golden_scenes() {
+            let world = World::new(&scene, SimConfig::default()).unwrap();
+            let rgb = render_one(&mut renderer, &world, camera, Outputs::RGB)
+                .rgb
+                .unwrap();
+            let path = golden_path(name);
+            if update && backend_name == "gl" {
+                std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+                render::image::write_rgb(&path, SIZE, SIZE, &rgb).unwrap();
+                continue;
+            }
+            let (w, h, want) = render::image::read_rgb(&path)
+                .unwrap_or_else(|e| panic!("{}: {e} (UPDATE_GOLDEN=1 writes it)", path.display()));
+            assert_eq!((w, h), (SIZE, SIZE));
+            if let Some(why) = compare(&rgb, &want) {
+                let failed = std::env::temp_dir().join(format!("{name}_{backend_name}_got.png"));
+                render::image::write_rgb(&failed, SIZE, SIZE, &rgb).unwrap();
+                panic!(
+                    "{name} on {backend_name}: {why}; the render is at {}",
+                    failed.display()
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_golden_comparison_catches_blank_mirrored_and_miscoloured_images() {
+    let (_, _, want) = render::image::read_rgb(&golden_path("anchor_front")).unwrap();
+    assert!(compare(&want, &want).is_none());
+    let blank = vec![want[0]; want.len()];
+    assert!(compare(&blank, &want).is_some(), "a blank image must fail");
+    let row = SIZE as usize * 3;
+    let mirrored: Vec<u8> = want
+        .chunks_exact(row)
+        .flat_map(|r| {
+            r.chunks_exact(3)
+                .rev()
+                .flatten()
+                .copied()
+                .collect::<Vec<u8>>()
+        })
+        .collect();
+    assert!(
+        compare(&mirrored, &want).is_some(),
+        "a mirrored image must fail"
+    );
+    let flipped: Vec<u8> = want.chunks_exact(row).rev().flatten().copied().collect();
+    assert!(
+        compare(&flipped, &want).is_some(),
+        "an upside-down image must fail"
+    );
+    let swapped: Vec<u8> = want
+        .chunks_exact(3)
+        .flat_map(|p| [p[2], p[1], p[0]])
+        .collect();
+    assert!(
+        compare(&swapped, &want).is_some(),
+        "a red/blue swapped image must fail"
+    );
+}
+
+/// A camera 1 m above a table top at z = 0, looking straight down, and a red cube in view.
+fn depth_scene() -> tasks::Scene {
+    let mut scene = scenes::robot_on_table(robots::panda::READY);
+    scene.bodies.push(
+        Body::cuboid(
+            "marker",
+            BodyKind::Fixed,
+            Isometry3::translation(0.9, 0.3, 0.05),
+            Vector3::new(0.05, 0.05, 0.05),
+        )
+        .with_color([0.9, 0.1, 0.1, 1.0]),
+    );
+    scene.cameras.push(CameraSpec::looking_at(
+        "down",
+        Point3::new(0.9, 0.0, 1.0),
+        Point3::new(0.9, 0.0, 0.0),
+        60f64.to_radians(),
+    ));
+    scene
+}
+
+#[test]
+fn depth_reads_metres_and_segmentation_names_the_bodies() {
+    for (backend_name, backend) in backends() {
+        let mut renderer = open(backend);
+        let world = World::new(&depth_scene(), SimConfig::default()).unwrap();
+        let frame = render_one(&mut renderer, &world, "down", Outputs::ALL);
+        let (depth, seg) = (frame.depth.unwrap(), frame.segmentation.unwrap());
+        // The centre pixel's ray hits the table top 1 m away (pixel centres sit half a pixel off
+        // the axis, which changes the distance along the axis by nothing).
+        let centre = (SIZE / 2 * SIZE + SIZE / 2) as usize;
+        assert!(
+            (depth[centre] - 1.0).abs() < 1e-3,
+            "{backend_name}: depth at centre {}",
+            depth[centre]
+        );
+        let table = SCENE_SEGMENT_BASE; // the table is the scene's first body
+        assert_eq!(
+            seg[centre], table,
+            "{backend_name}: centre pixel should see the table"
+        );
+        // The marker's top face centre (0.9, 0.3, 0.1) projects through the intrinsics.
+        let k = frame.camera.intrinsics;
+        let p = frame.camera.pose.inverse() * Point3::new(0.9, 0.3, 0.1);
+        let (u, v) = (k.fx * p.x / p.z + k.cx, k.fy * p.y / p.z + k.cy);
+        let pixel = (v as usize) * SIZE as usize + u as usize;
+        assert_eq!(
+            seg[pixel],
+            SCENE_SEGMENT_BASE + 1,
+            "{backend_name}: pixel ({u:.0}, {v:.0}) should see the marker"
+        );
+        assert!(
+            (depth[pixel] - 0.9).abs() < 2e-3,
+            "{backend_name}: marker top at {} m",
+            depth[pixel]
+        );
+        let rgb = frame.rgb.unwrap();
+        let px = &rgb[pixel * 3..pixel * 3 + 3];
+        assert!(
+            px[0] > 200 && px[0] > px[1] + 100 && px[0] > px[2] + 100,
+            "{backend_name}: the marker should be red, got {px:?}"
+        );
+        let labels = renderer.segmentation_labels();
+        assert!(
+            labels.contains(&(SCENE_SEGMENT_BASE + 1, "marker".to_string())),
+            "{labels:?}"
+        );
+        assert!(labels.iter().any(|(_, name)| name == "panda_hand"));
+    }
+}
+
+#[test]
+fn the_wrist_camera_moves_with_the_hand_and_the_front_background_stays() {
+    for (backend_name, backend) in backends() {
+        let mut renderer = open(backend);
+        let mut world = World::new(&scenes::anchor_scene(), SimConfig::default()).unwrap();
+        renderer.load(&world).unwrap();
+        let requests = [
+            CameraRequest {
+                name: "front".into(),
+                width: SIZE,
+                height: SIZE,
+            },
+            CameraRequest {
+                name: "wrist".into(),
+                width: SIZE,
+                height: SIZE,
+            },
+        ];
+        let before = renderer.render(&world, &requests, Outputs::ALL).unwrap();
+        let mut never = |_: &World| false;
+        for _ in 0..20 {
+            world
+                .act(
+                    ActionMode::JointPosition,
+                    &[0.6, -0.5, 0.0, -2.0, 0.0, 1.6, 0.8, 1.0],
+                    &mut never,
+                )
+                .unwrap();
+        }
+        let after = renderer.render(&world, &requests, Outputs::ALL).unwrap();
+        let wrist_change = compare(
+            after[1].rgb.as_ref().unwrap(),
+            before[1].rgb.as_ref().unwrap(),
+        );
+        assert!(
+            wrist_change.is_some(),
+            "{backend_name}: the wrist image did not change when the arm moved"
+        );
+        assert_ne!(before[1].camera.pose, after[1].camera.pose);
+        // Front: wherever neither frame sees the robot (ids below the scene base) nor a cube the
+        // arm may have pushed, the pixels are the same.
+        let robot_or_cube = |id: u32| id != 0 && id != SCENE_SEGMENT_BASE;
+        let (seg0, seg1) = (
+            before[0].segmentation.as_ref().unwrap(),
+            after[0].segmentation.as_ref().unwrap(),
+        );
+        let (rgb0, rgb1) = (
+            before[0].rgb.as_ref().unwrap(),
+            after[0].rgb.as_ref().unwrap(),
+        );
+        let mut compared = 0;
+        for i in 0..seg0.len() {
+            if !robot_or_cube(seg0[i]) && !robot_or_cube(seg1[i]) {
+                assert_eq!(
+                    rgb0[i * 3..i * 3 + 3],
+                    rgb1[i * 3..i * 3 + 3],
+                    "{backend_name}: background pixel {i} changed"
+                );
+                compared += 1;
+            }
+        }
+        assert!(
+            compared > seg0.len() / 2,
+            "{backend_name}: only {compared} background pixels"
+        );
+        assert_eq!(before[0].camera.pose, after[0].camera.pose);
+        assert!(
+            world.tcp_pose().translation.y > 0.1,
+            "the arm should have swung sideways"
+        );
+    }
+}
+
+#[test]
+fn renderers_on_parallel_threads_agree() {
+    for (backend_name, backend) in backends() {
+        let render_in_thread = move || {
+            std::thread::spawn(move || {
+                let mut renderer = open(backend);
+                let world = World::new(&scenes::anchor_scene(), SimConfig::default()).unwrap();
+                render_one(&mut renderer, &world, "front", Outputs::RGB)
+                    .rgb
+                    .unwrap()
+            })
+        };
+        let (a, b) = (render_in_thread(), render_in_thread());
+        let (a, b) = (a.join().unwrap(), b.join().unwrap());
+        assert_eq!(
+            a, b,
+            "{backend_name}: two threads rendered different images"
+        );
+    }
+}
+
+#[test]
+fn bad_camera_requests_are_errors() {
+    for (_, backend) in backends() {
+        let mut renderer = open(backend);
+        let world = World::new(&scenes::anchor_scene(), SimConfig::default()).unwrap();
+        renderer.load(&world).unwrap();
+        let unknown = renderer.render(
+            &world,
+            &[CameraRequest {
+                name: "nope".into(),
+                width: 64,
+                height: 64,
+            }],
+            Outputs::RGB,
+        );
+        assert!(
+            matches!(unknown, Err(render::RenderError::Input(m)) if m.contains("nope") && m.contains("front"))
+        );
+        let empty = renderer.render(
+            &world,
+            &[CameraRequest {
+                name: "front".into(),
+                width: 0,
+                height: 64,
+            }],
+            Outputs::RGB,
+        );
+        assert!(empty.is_err());
+        // A size whose rows need padding for the copy (224 * 4 bytes is not a multiple of 256).
+        let frames = renderer
+            .render(
+                &world,
+                &[CameraRequest {
+                    name: "front".into(),
+                    width: 224,
+                    height: 224,
+                }],
+                Outputs::ALL,
+            )
+            .unwrap();
+        assert_eq!(frames[0].rgb.as_ref().unwrap().len(), 224 * 224 * 3);
+        assert_eq!(frames[0].depth.as_ref().unwrap().len(), 224 * 224);
+    }
+}
