@@ -35,6 +35,8 @@ pub struct RenderBenchArgs {
     pub size: u32,
     #[arg(long)]
     pub json: bool,
+    #[command(flatten)]
+    pub quality: crate::render_cmd::QualityArgs,
 }
 
 #[derive(Debug, Args)]
@@ -268,6 +270,8 @@ fn peak_rss_mib() -> Option<f64> {
 struct RenderBenchResult {
     adapter: render::gpu::AdapterReport,
     image_size: u32,
+    msaa: bool,
+    shadows: bool,
     /// Front camera, RGB only, read back to the CPU.
     front_rgb_renders_per_s: Spread,
     /// Front and wrist cameras in one call, RGB only: calls per second.
@@ -307,7 +311,7 @@ fn bench_render(args: &RenderBenchArgs) -> Result<(), Failure> {
     };
     let mut world = World::new(&scenes::anchor_scene(), anchor).map_err(|e| fail(e.to_string()))?;
     let gpu = render::gpu::open(None).map_err(|e| fail(e.to_string()))?;
-    let mut renderer = Renderer::new(gpu);
+    let mut renderer = Renderer::with_options(gpu, args.quality.options());
     renderer.load(&world).map_err(|e| fail(e.to_string()))?;
     let camera = |name: &str| CameraRequest {
         name: name.to_string(),
@@ -358,6 +362,8 @@ fn bench_render(args: &RenderBenchArgs) -> Result<(), Failure> {
     let result = RenderBenchResult {
         adapter: renderer.adapter().clone(),
         image_size: args.size,
+        msaa: args.quality.msaa,
+        shadows: args.quality.shadows,
         front_rgb_renders_per_s: Spread::of(one),
         front_and_wrist_renders_per_s: Spread::of(two),
         front_rgb_depth_segmentation_renders_per_s: Spread::of(all),
@@ -371,7 +377,13 @@ fn bench_render(args: &RenderBenchArgs) -> Result<(), Failure> {
         );
     } else {
         let a = &result.adapter;
-        println!("harness bench render: anchor scene, {}x{}, {} on {} ({}); min / median / max of {} repeats", args.size, args.size, a.name, a.backend, a.device_type, args.repeats);
+        let quality = match (args.quality.msaa, args.quality.shadows) {
+            (false, false) => "lean (no MSAA, no shadows)",
+            (true, false) => "4x MSAA",
+            (false, true) => "shadows",
+            (true, true) => "4x MSAA + shadows",
+        };
+        println!("harness bench render: anchor scene, {}x{}, {quality}, {} on {} ({}); min / median / max of {} repeats", args.size, args.size, a.name, a.backend, a.device_type, args.repeats);
         let row = |label: &str, s: &Spread| {
             println!(
                 "  {label:<44} {:>8.1} / {:>8.1} / {:>8.1}",

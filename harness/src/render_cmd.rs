@@ -49,6 +49,28 @@ pub struct RenderArgs {
     /// CAMERA_segmentation.png (16-bit ids) and scene.json (what each id is, camera intrinsics and poses).
     #[arg(long)]
     pub out: PathBuf,
+    #[command(flatten)]
+    pub quality: QualityArgs,
+}
+
+/// Image quality; both off by default (the lean setting the benchmarks quote).
+#[derive(Debug, Args)]
+pub struct QualityArgs {
+    /// 4x multisampled RGB.
+    #[arg(long)]
+    pub msaa: bool,
+    /// A shadow map for the directional light.
+    #[arg(long)]
+    pub shadows: bool,
+}
+
+impl QualityArgs {
+    pub fn options(&self) -> render::RenderOptions {
+        render::RenderOptions {
+            msaa: self.msaa,
+            shadows: self.shadows,
+        }
+    }
 }
 
 #[derive(Serialize)]

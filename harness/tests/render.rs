@@ -393,3 +393,47 @@ fn bad_camera_requests_are_errors() {
         assert_eq!(frames[0].depth.as_ref().unwrap().len(), 224 * 224);
     }
 }
+
+#[test]
+fn shadows_and_msaa_change_the_image_but_not_depth_or_segmentation() {
+    for (backend_name, backend) in backends() {
+        let world = World::new(&scenes::anchor_scene(), SimConfig::default()).unwrap();
+        let mut lean = open(backend);
+        let plain = render_one(&mut lean, &world, "front", Outputs::ALL);
+        let options = render::RenderOptions {
+            msaa: true,
+            shadows: true,
+        };
+        let mut fancy = Renderer::with_options(render::gpu::open(Some(backend)).unwrap(), options);
+        let rich = render_one(&mut fancy, &world, "front", Outputs::ALL);
+        let (a, b) = (plain.rgb.as_ref().unwrap(), rich.rgb.as_ref().unwrap());
+        // Shadows only darken: the table under the arm and the cubes' far sides lose light.
+        let brightness = |p: &[u8]| p.iter().map(|&v| v as u32).sum::<u32>();
+        let darker = a
+            .chunks_exact(3)
+            .zip(b.chunks_exact(3))
+            .filter(|(p, q)| brightness(q) + 30 < brightness(p))
+            .count();
+        assert!(
+            darker > 50,
+            "{backend_name}: shadows darkened only {darker} pixels"
+        );
+        assert_eq!(
+            plain.segmentation, rich.segmentation,
+            "{backend_name}: segmentation must not depend on image quality"
+        );
+        assert_eq!(
+            plain.depth, rich.depth,
+            "{backend_name}: depth must not depend on image quality"
+        );
+        if std::env::var("UPDATE_GOLDEN").is_ok() && backend_name == "gl" {
+            render::image::write_rgb(&golden_path("anchor_front_shadows_msaa"), SIZE, SIZE, b)
+                .unwrap();
+        }
+        let (_, _, want) =
+            render::image::read_rgb(&golden_path("anchor_front_shadows_msaa")).unwrap();
+        if let Some(why) = compare(b, &want) {
+            panic!("shadows + MSAA golden on {backend_name}: {why}");
+        }
+    }
+}

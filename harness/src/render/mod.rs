@@ -3,7 +3,7 @@
 //!
 //! - [`gpu`]: adapter and device selection (`WGPU_BACKEND` honoured) with errors that say what to
 //!   install;
-//! - [`renderer`]: the renderer of a [`crate::sim::World`];
+//! - [`renderer`]: the renderer of a [`crate::sim::World`]; [`pipelines`]: its GPU state;
 //! - [`camera`]: intrinsics, extrinsics and projection;
 //! - [`mesh`]: shapes as triangles; [`image`]: PNG output.
 
@@ -11,8 +11,9 @@ pub mod camera;
 pub mod gpu;
 pub mod image;
 pub mod mesh;
+pub mod pipelines;
 pub mod renderer;
 
 pub use camera::{CameraView, Intrinsics};
 pub use gpu::{Gpu, RenderError};
-pub use renderer::{CameraRequest, Frame, Outputs, Renderer};
+pub use renderer::{CameraRequest, Frame, Outputs, RenderOptions, Renderer};
