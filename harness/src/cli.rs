@@ -43,6 +43,8 @@ pub enum Command {
     Doctor(crate::render_cmd::DoctorArgs),
     /// Render a scene's cameras to PNG files (RGB, depth in millimetres, segmentation).
     Render(crate::render_cmd::RenderArgs),
+    /// The tasks: variations, instructions, success conditions and step limits.
+    List(crate::list_cmd::ListArgs),
 }
 
 #[derive(Debug, Args)]
@@ -58,6 +60,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Bench(command)) => crate::bench::run(command),
         Some(Command::Doctor(args)) => crate::render_cmd::doctor(args),
         Some(Command::Render(args)) => crate::render_cmd::render(args),
+        Some(Command::List(args)) => crate::list_cmd::list(args),
         Some(Command::Run(args)) => evaluate(args),
         None => evaluate(cli.run),
     }

@@ -5,7 +5,9 @@
 
 pub mod bench;
 pub mod cli;
+pub mod episode;
 pub mod failure;
+pub mod list_cmd;
 pub mod logging;
 pub mod render;
 pub mod render_cmd;

@@ -36,7 +36,16 @@ pub struct DoctorArgs {
 
 #[derive(Debug, Args)]
 pub struct RenderArgs {
-    /// The scene to render.
+    /// A task to render (its episode for --seed); see `harness list`.
+    #[arg(long, conflicts_with = "scene")]
+    pub task: Option<String>,
+    /// The episode's seed (with --task).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The task variation (with --task).
+    #[arg(long, default_value_t = 0)]
+    pub variation: usize,
+    /// A built-in scene to render instead of a task.
     #[arg(long, value_enum, default_value = "anchor")]
     pub scene: BuiltinScene,
     /// A camera of the scene, or `all`.
@@ -155,8 +164,17 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
             args.size
         )));
     }
-    let world = World::new(&args.scene.scene(), SimConfig::default())
-        .map_err(|e| Failure::Negative(e.to_string()))?;
+    let world = match &args.task {
+        Some(name) => {
+            let task = crate::list_cmd::find_task(name)?;
+            let episode =
+                tasks::episode(task.as_ref(), args.variation, args.seed).map_err(Failure::Input)?;
+            crate::episode::start(&episode, SimConfig::default())
+                .map_err(|e| Failure::Negative(e.to_string()))?
+        }
+        None => World::new(&args.scene.scene(), SimConfig::default())
+            .map_err(|e| Failure::Negative(e.to_string()))?,
+    };
     let names: Vec<String> = if args.camera == "all" {
         world.cameras.iter().map(|c| c.name.clone()).collect()
     } else if world.cameras.iter().any(|c| c.name == args.camera) {

@@ -5,7 +5,7 @@
 //! stream seeded by [`IkOptions::seed`], so the same call always returns the same joints.
 
 use nalgebra::{DMatrix, DVector, Isometry3, Matrix6, Vector6};
-use rand_chacha::rand_core::{Rng, SeedableRng};
+use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
@@ -266,7 +266,4 @@ fn random_configuration(chain: &SerialChain, rng: &mut ChaCha8Rng) -> Vec<f64> {
         .collect()
 }
 
-/// A uniform draw in [0, 1) from the top 53 bits, identical on every platform.
-pub fn unit_interval(rng: &mut ChaCha8Rng) -> f64 {
-    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
-}
+pub use crate::random::unit_interval;

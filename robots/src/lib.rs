@@ -14,6 +14,7 @@ pub mod mesh;
 pub mod model;
 pub mod panda;
 pub mod pose;
+pub mod random;
 pub mod urdf;
 
 pub use error::{KinematicsError, UrdfError};

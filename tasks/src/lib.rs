@@ -1,13 +1,34 @@
 //! The benchmark tasks: scene descriptions, seeded randomisation, instructions, success conditions
 //! over a world view, and scripted experts.
 //!
-//! Today this crate holds the two contracts between tasks and the engine: [`scene`], what a task
-//! declares (bodies, articulated joints, sensor volumes, the robot's placement), and [`view`], what a
-//! task may ask of the running world. The task interface and the seven RLBench tasks arrive with
-//! issue [D] (#5), the three real-world Franka tasks with [E] (#6).
+//! - [`scene`]: what a task declares (bodies, object joints, sensor volumes, cameras, the robot);
+//! - [`view`]: what a task may ask of the running world;
+//! - [`task`]: the task interface and the episode it builds; [`conditions`]: RLBench's success
+//!   conditions; [`placement`]: RLBench's placement randomisation;
+//! - [`rlbench`]: the RLBench tasks of the MinD paper. A new task is one file there.
 
+pub mod conditions;
+pub mod placement;
+pub mod rlbench;
 pub mod scene;
+pub mod task;
 pub mod view;
 
+pub use conditions::Condition;
 pub use scene::*;
+pub use task::{episode, Episode, Keyframe, Task};
 pub use view::WorldView;
+
+/// Every task, in the paper's order.
+pub fn all() -> Vec<Box<dyn Task>> {
+    vec![
+        Box::new(rlbench::close_box::CloseBox),
+        Box::new(rlbench::toilet_seat_down::ToiletSeatDown),
+        Box::new(rlbench::close_laptop_lid::CloseLaptopLid),
+    ]
+}
+
+/// A task by name.
+pub fn find(name: &str) -> Option<Box<dyn Task>> {
+    all().into_iter().find(|t| t.name() == name)
+}

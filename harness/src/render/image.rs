@@ -34,37 +34,46 @@ pub fn write_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::R
     )
 }
 
-/// Depth in millimetres, clamped to 0..=65535 (so 65.5 m at most); big-endian as PNG requires.
+/// Depth in millimetres, clamped to 0..=65535 (so 65.5 m at most).
 pub fn write_depth_mm(
     path: &Path,
     width: u32,
     height: u32,
     depth_m: &[f32],
 ) -> std::io::Result<()> {
-    let bytes: Vec<u8> = depth_m
-        .iter()
-        .flat_map(|d| ((d * 1000.0).round().clamp(0.0, 65535.0) as u16).to_be_bytes())
-        .collect();
-    write(
+    write_gray16(
         path,
         width,
         height,
-        png::ColorType::Grayscale,
-        png::BitDepth::Sixteen,
-        &bytes,
+        depth_m
+            .iter()
+            .map(|d| (d * 1000.0).round().clamp(0.0, 65535.0) as u16),
     )
 }
 
+/// Segmentation ids as 16-bit grey levels (ids above 65535 are clamped).
 pub fn write_segmentation(
     path: &Path,
     width: u32,
     height: u32,
     ids: &[u32],
 ) -> std::io::Result<()> {
-    let bytes: Vec<u8> = ids
-        .iter()
-        .flat_map(|id| (*id.min(&65535) as u16).to_be_bytes())
-        .collect();
+    write_gray16(
+        path,
+        width,
+        height,
+        ids.iter().map(|id| (*id).min(65535) as u16),
+    )
+}
+
+/// 16-bit greyscale, big-endian as PNG requires.
+fn write_gray16(
+    path: &Path,
+    width: u32,
+    height: u32,
+    values: impl Iterator<Item = u16>,
+) -> std::io::Result<()> {
+    let bytes: Vec<u8> = values.flat_map(u16::to_be_bytes).collect();
     write(
         path,
         width,

@@ -169,7 +169,10 @@ impl World {
                     0,
                 ),
             };
-            data.set_local_frame1(frame1).set_local_frame2(frame2);
+            // A hinge sits where its two bodies meet (a lid on its box's wall): they must not collide.
+            data.set_local_frame1(frame1)
+                .set_local_frame2(frame2)
+                .set_contacts_enabled(false);
             let handle = physics
                 .multibody_joints
                 .insert(parent, child, data, true)
@@ -180,6 +183,9 @@ impl World {
                 .multibody_joints
                 .get_mut(handle)
                 .expect("just inserted");
+            // Multibody links ignore the joint's contacts flag; the joint limit is what stops a lid
+            // on its base, as in RLBench.
+            mb.set_self_contacts_enabled(false);
             mb.forward_kinematics(&physics.bodies, true);
             let assembly = mb.link(link_id).expect("link").assembly_id();
             mb.damping_mut()[assembly] = joint.damping as f32;
@@ -508,7 +514,9 @@ fn insert_body(
     }
     let builder = match body.kind {
         BodyKind::Fixed => RigidBodyBuilder::fixed(),
-        BodyKind::Dynamic => RigidBodyBuilder::dynamic(),
+        // No sleeping: a lid left resting on the fingers must fall when they leave, and rapier only
+        // wakes a sleeping body on contact changes.
+        BodyKind::Dynamic => RigidBodyBuilder::dynamic().can_sleep(false),
         BodyKind::Kinematic => RigidBodyBuilder::kinematic_position_based(),
     };
     let handle = physics

@@ -1,0 +1,29 @@
+//! Seeded randomness that gives the same numbers on every platform and crate version: ChaCha8
+//! streams, with floats made from their top 53 bits (not through a distribution crate).
+
+use rand_chacha::rand_core::Rng;
+pub use rand_chacha::rand_core::SeedableRng;
+pub use rand_chacha::ChaCha8Rng;
+
+/// A uniform draw in [0, 1).
+pub fn unit_interval(rng: &mut ChaCha8Rng) -> f64 {
+    (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)
+}
+
+/// A uniform draw in [low, high).
+pub fn uniform(rng: &mut ChaCha8Rng, low: f64, high: f64) -> f64 {
+    low + (high - low) * unit_interval(rng)
+}
+
+/// A uniform integer in 0..n (n >= 1), by rejection so that every value is equally likely.
+pub fn index(rng: &mut ChaCha8Rng, n: usize) -> usize {
+    assert!(n >= 1);
+    let n = n as u64;
+    let zone = u64::MAX - u64::MAX % n;
+    loop {
+        let v = rng.next_u64();
+        if v < zone {
+            return (v % n) as usize;
+        }
+    }
+}

@@ -1,0 +1,84 @@
+//! The seven RLBench tasks of the MinD paper, from `../shared/reference/rlbench-tasks.md` and
+//! `rlbench-objects.txt` (task-frame poses, sizes, masses, friction, joints, sensors, waypoints).
+
+pub mod close_box;
+pub mod close_laptop_lid;
+pub mod toilet_seat_down;
+
+use nalgebra::{Isometry3, Vector3};
+
+use crate::placement::TABLE_TOP;
+use crate::scene::{
+    rlbench_cameras, Body, BodyKind, CameraSpec, ObjectJoint, RobotPlacement, Scene, Sensor,
+};
+
+/// Where the Panda's base (`panda_link0`) stands in RLBench's world: on the table top, with x chosen
+/// so that this URDF's TCP at RLBench's start configuration is where RLBench's tip starts
+/// (x = 0.2781; RLBench's CoppeliaSim Panda puts its tip 2 cm higher and 8 mm to the side, which is
+/// not reproduced).
+pub const ROBOT_BASE: [f64; 3] = [-0.2725, 0.0, 0.75];
+
+/// The table: top at z = 0.752 under the robot and the workspace.
+pub fn table() -> Body {
+    Body::cuboid(
+        "table",
+        BodyKind::Fixed,
+        Isometry3::translation(0.2, 0.0, TABLE_TOP - 0.025),
+        Vector3::new(0.75, 0.75, 0.025),
+    )
+    .with_friction(0.5)
+    .with_color([0.62, 0.50, 0.38, 1.0])
+}
+
+/// An RLBench scene: the robot at its start configuration on the table, RLBench's five cameras,
+/// and the task's own bodies, joints and sensors.
+pub fn scene(bodies: Vec<Body>, joints: Vec<ObjectJoint>, sensors: Vec<Sensor>) -> Scene {
+    let mut all = vec![table()];
+    all.extend(bodies);
+    let cameras: Vec<CameraSpec> = rlbench_cameras(TABLE_TOP);
+    Scene {
+        robot: RobotPlacement {
+            base_pose: Isometry3::translation(ROBOT_BASE[0], ROBOT_BASE[1], ROBOT_BASE[2]),
+            arm_joints: robots::panda::RLBENCH_START,
+            finger_opening: robots::panda::FINGER_OPEN,
+        },
+        bodies: all,
+        joints,
+        sensors,
+        cameras,
+    }
+}
+
+/// RLBench rejects a placement whose waypoints the arm cannot reach by IK (collisions ignored) and
+/// draws again, up to 40 times. `sample` draws a task frame and the expert's keyframes for it.
+pub fn place_reachable(
+    rng: &mut robots::random::ChaCha8Rng,
+    mut sample: impl FnMut(
+        &mut robots::random::ChaCha8Rng,
+    ) -> (crate::placement::TaskFrame, Vec<crate::Keyframe>),
+) -> (crate::placement::TaskFrame, Vec<crate::Keyframe>) {
+    const MAX_RESET_ATTEMPTS: usize = 40;
+    let panda = robots::Panda::new();
+    let base = Isometry3::translation(ROBOT_BASE[0], ROBOT_BASE[1], ROBOT_BASE[2]);
+    let options = robots::IkOptions {
+        restarts: 20,
+        ..robots::IkOptions::default()
+    };
+    let mut last = sample(rng);
+    for _ in 1..MAX_RESET_ATTEMPTS {
+        let reachable = last.1.iter().all(|k| {
+            let target = base.inverse() * k.pose;
+            robots::ik::solve(&panda.arm, &target, &robots::panda::RLBENCH_START, &options).is_ok()
+        });
+        if reachable {
+            break;
+        }
+        last = sample(rng);
+    }
+    last
+}
+
+/// Picks the episode's instruction among a variation's.
+pub fn instruction(rng: &mut robots::random::ChaCha8Rng, all: &[&str]) -> String {
+    all[robots::random::index(rng, all.len())].to_string()
+}

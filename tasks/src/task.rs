@@ -1,0 +1,77 @@
+//! The task interface: a task is one file that declares its scene, randomises it per episode, states
+//! success as conditions and scripts an expert; the engine does the rest.
+
+use nalgebra::Isometry3;
+use policy::ActionMode;
+use robots::random::{ChaCha8Rng, SeedableRng};
+
+use crate::conditions::Condition;
+use crate::scene::Scene;
+
+/// One episode of a task, a pure function of (task, variation, seed).
+#[derive(Debug, Clone)]
+pub struct Episode {
+    pub scene: Scene,
+    /// The instruction given to the policy, chosen by seed among the variation's instructions.
+    pub instruction: String,
+    pub success: Vec<Condition>,
+    /// The scripted expert's keyframes: TCP poses in the world frame, each followed by a gripper
+    /// command, executed as `ee_pose` actions.
+    pub expert: Vec<Keyframe>,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct Keyframe {
+    pub pose: Isometry3<f64>,
+    pub gripper_open: bool,
+}
+
+impl Keyframe {
+    /// The `ee_pose` action: x, y, z, qw, qx, qy, qz, gripper.
+    pub fn action(&self) -> [f64; 8] {
+        let t = self.pose.translation.vector;
+        let q = self.pose.rotation.quaternion();
+        [
+            t.x,
+            t.y,
+            t.z,
+            q.w,
+            q.i,
+            q.j,
+            q.k,
+            if self.gripper_open { 1.0 } else { 0.0 },
+        ]
+    }
+}
+
+pub trait Task: Send + Sync {
+    fn name(&self) -> &'static str;
+    /// RLBench's variation count.
+    fn variations(&self) -> usize {
+        1
+    }
+    /// Every instruction of a variation; the episode's is chosen by seed.
+    fn instructions(&self, variation: usize) -> &'static [&'static str];
+    /// Builds the episode's scene, conditions and expert plan from its random stream.
+    fn build(&self, rng: &mut ChaCha8Rng, variation: usize) -> Episode;
+    /// Most actions an episode may take in `mode`: the paper's 15 keyframes in `ee_pose`.
+    fn step_limit(&self, mode: ActionMode) -> usize {
+        match mode {
+            ActionMode::EePose => 15,
+            _ => 200,
+        }
+    }
+}
+
+/// The episode of `task` for (variation, seed); the same arguments always give the same episode.
+pub fn episode(task: &dyn Task, variation: usize, seed: u64) -> Result<Episode, String> {
+    if variation >= task.variations() {
+        return Err(format!(
+            "{} has {} variation(s); variation {variation} does not exist",
+            task.name(),
+            task.variations()
+        ));
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    Ok(task.build(&mut rng, variation))
+}

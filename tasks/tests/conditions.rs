@@ -1,0 +1,206 @@
+//! Success conditions against hand-set world states, and placement randomisation.
+
+use std::collections::HashMap;
+
+use nalgebra::Isometry3;
+use tasks::conditions::all_hold;
+use tasks::{Condition, WorldView};
+
+/// A world state set by hand: joint positions, sensor detections and the grasped set.
+#[derive(Default)]
+struct HandSet {
+    joints: HashMap<String, f64>,
+    detected: Vec<(String, String)>,
+    grasped: Vec<String>,
+}
+
+impl WorldView for HandSet {
+    fn time(&self) -> f64 {
+        0.0
+    }
+    fn body_pose(&self, _: &str) -> Option<Isometry3<f64>> {
+        None
+    }
+    fn link_pose(&self, _: &str) -> Option<Isometry3<f64>> {
+        None
+    }
+    fn tcp_pose(&self) -> Isometry3<f64> {
+        Isometry3::identity()
+    }
+    fn arm_joints(&self) -> [f64; 7] {
+        [0.0; 7]
+    }
+    fn gripper_opening(&self) -> f64 {
+        0.08
+    }
+    fn grasped(&self) -> Vec<String> {
+        self.grasped.clone()
+    }
+    fn joint_position(&self, joint: &str) -> Option<f64> {
+        self.joints.get(joint).copied()
+    }
+    fn joint_velocity(&self, _: &str) -> Option<f64> {
+        Some(0.0)
+    }
+    fn in_contact(&self, _: &str, _: &str) -> bool {
+        false
+    }
+    fn in_sensor(&self, sensor: &str, body: &str) -> bool {
+        self.detected.iter().any(|(s, b)| s == sensor && b == body)
+    }
+}
+
+fn success_of(task: &str) -> Vec<Condition> {
+    let task = tasks::find(task).unwrap();
+    tasks::episode(task.as_ref(), 0, 0).unwrap().success
+}
+
+fn with_joint(name: &str, q: f64) -> HandSet {
+    HandSet {
+        joints: HashMap::from([(name.to_string(), q)]),
+        ..HandSet::default()
+    }
+}
+
+#[test]
+fn close_box_succeeds_only_below_minus_0_2351() {
+    let success = success_of("close_box");
+    for (q, want) in [
+        (2.3649, false),
+        (0.0, false),
+        (-0.2340, false),
+        (-0.2352, true),
+        (-0.2531, true),
+    ] {
+        assert_eq!(
+            all_hold(&success, &with_joint("box_joint", q)),
+            want,
+            "box_joint at {q}"
+        );
+    }
+    assert!(
+        !all_hold(&success, &HandSet::default()),
+        "a missing joint is not a success"
+    );
+}
+
+#[test]
+fn toilet_seat_down_succeeds_only_below_0_0453() {
+    let success = success_of("toilet_seat_down");
+    let joint = "toilet_seat_up_revolute_joint";
+    for (q, want) in [
+        (1.7453, false),
+        (0.5, false),
+        (0.0460, false),
+        (0.0450, true),
+        (0.0, true),
+    ] {
+        assert_eq!(
+            all_hold(&success, &with_joint(joint, q)),
+            want,
+            "seat at {q}"
+        );
+    }
+}
+
+#[test]
+fn close_laptop_lid_succeeds_only_above_1_79() {
+    let success = success_of("close_laptop_lid");
+    for (q, want) in [
+        (0.0, false),
+        (1.0, false),
+        (1.789, false),
+        (1.791, true),
+        (1.8326, true),
+    ] {
+        assert_eq!(
+            all_hold(&success, &with_joint("joint", q)),
+            want,
+            "lid at {q}"
+        );
+    }
+}
+
+#[test]
+fn detected_nothing_grasped_and_grasped_conditions() {
+    let phone_on_base = [
+        Condition::Detected {
+            body: "phone".into(),
+            sensor: "success".into(),
+            negated: false,
+        },
+        Condition::NothingGrasped,
+    ];
+    let mut state = HandSet::default();
+    assert!(!all_hold(&phone_on_base, &state));
+    state.detected.push(("success".into(), "phone".into()));
+    assert!(
+        all_hold(&phone_on_base, &state),
+        "in the cradle and released"
+    );
+    state.grasped.push("phone".into());
+    assert!(
+        !all_hold(&phone_on_base, &state),
+        "still held: not yet a success"
+    );
+    let negated = Condition::Detected {
+        body: "phone".into(),
+        sensor: "success".into(),
+        negated: true,
+    };
+    assert!(!negated.holds(&state));
+    assert!(Condition::Grasped {
+        body: "phone".into()
+    }
+    .holds(&state));
+    assert!(!Condition::Grasped {
+        body: "umbrella".into()
+    }
+    .holds(&state));
+    assert!(
+        !all_hold(&[], &state),
+        "a task without conditions never succeeds"
+    );
+}
+
+#[test]
+fn placements_differ_per_seed_stay_in_bounds_and_repeat_per_seed() {
+    for task in tasks::all() {
+        let root = |seed| {
+            let episode = tasks::episode(task.as_ref(), 0, seed).unwrap();
+            // The first body after the table is the task's root object, placed by the task frame.
+            episode.scene.bodies[1].pose
+        };
+        let poses: Vec<Isometry3<f64>> = (0..25).map(root).collect();
+        for (i, a) in poses.iter().enumerate() {
+            let t = a.translation.vector;
+            assert!(
+                (-0.1..=0.6).contains(&t.x) && (-0.5..=0.5).contains(&t.y),
+                "{} seed {i}: root at {t:?}",
+                task.name()
+            );
+            for b in &poses[i + 1..] {
+                assert!(
+                    (a.translation.vector - b.translation.vector).norm() > 1e-6,
+                    "{}: two seeds gave one placement",
+                    task.name()
+                );
+            }
+        }
+        assert_eq!(
+            poses[3],
+            root(3),
+            "{}: the same seed must give the same scene",
+            task.name()
+        );
+        let a = tasks::episode(task.as_ref(), 0, 7).unwrap();
+        let b = tasks::episode(task.as_ref(), 0, 7).unwrap();
+        assert_eq!(a.instruction, b.instruction);
+        assert_eq!(a.expert, b.expert);
+        assert!(task.instructions(0).contains(&a.instruction.as_str()));
+        assert!(
+            tasks::episode(task.as_ref(), 1, 0).is_err(),
+            "variation 1 does not exist"
+        );
+    }
+}
