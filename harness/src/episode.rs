@@ -68,5 +68,21 @@ pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> Expe
             return outcome;
         }
     }
+    // RLBench's demos take up to 10 more steps when the last waypoint leaves the task unfinished
+    // (a released object still falling into place).
+    for _ in 0..EXTRA_STEPS {
+        if let Err(e) = world.step_control() {
+            outcome.error = Some(e.to_string());
+            return outcome;
+        }
+        outcome.control_steps += 1;
+        if all_hold(&episode.success, &world) {
+            outcome.success = true;
+            break;
+        }
+    }
     outcome
 }
+
+/// Control steps after the expert's last keyframe, as RLBench's demo generator allows.
+pub const EXTRA_STEPS: usize = 10;

@@ -24,6 +24,10 @@ pub fn all() -> Vec<Box<dyn Task>> {
     vec![
         Box::new(rlbench::close_box::CloseBox),
         Box::new(rlbench::toilet_seat_down::ToiletSeatDown),
+        Box::new(rlbench::sweep_to_dustpan::SweepToDustpan),
+        Box::new(rlbench::put_rubbish_in_bin::PutRubbishInBin),
+        Box::new(rlbench::phone_on_base::PhoneOnBase),
+        Box::new(rlbench::take_umbrella_out_of_umbrella_stand::TakeUmbrellaOutOfUmbrellaStand),
         Box::new(rlbench::close_laptop_lid::CloseLaptopLid),
     ]
 }

@@ -151,6 +151,9 @@ pub struct Body {
     pub color: [f32; 4],
     /// Whether the gripper's `attach` grasp may hold it (RLBench's registered graspables).
     pub graspable: bool,
+    /// Whether it collides at all; RLBench's non-respondable shapes (e.g. put_rubbish_in_bin's
+    /// tomatoes) are seen but pass through everything.
+    pub collides: bool,
 }
 
 /// A shape placed in its body's frame.
@@ -239,6 +242,25 @@ pub enum SensorVolume {
     },
 }
 
+impl Shape {
+    /// A cuboid of full size `size` (m) centred at `centre` in the body frame.
+    pub fn cuboid(size: [f64; 3], centre: [f64; 3]) -> Shape {
+        Shape {
+            geometry: Geometry::Cuboid {
+                half_extents: Vector3::new(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
+            },
+            local_pose: Isometry3::translation(centre[0], centre[1], centre[2]),
+        }
+    }
+
+    pub fn at(geometry: Geometry, centre: [f64; 3]) -> Shape {
+        Shape {
+            geometry,
+            local_pose: Isometry3::translation(centre[0], centre[1], centre[2]),
+        }
+    }
+}
+
 impl Body {
     /// A single-cuboid body, the commonest case.
     pub fn cuboid(
@@ -260,7 +282,29 @@ impl Body {
             restitution: 0.0,
             color: [0.6, 0.6, 0.6, 1.0],
             graspable: false,
+            collides: true,
         }
+    }
+
+    /// A fixed body made of several shapes (a compound), in the body's frame at `pose`.
+    pub fn compound(name: &str, kind: BodyKind, pose: Isometry3<f64>, shapes: Vec<Shape>) -> Body {
+        Body {
+            shapes,
+            ..Body::cuboid(name, kind, pose, Vector3::new(0.01, 0.01, 0.01))
+        }
+    }
+
+    /// Seen by the cameras, ignored by physics.
+    pub fn without_collisions(mut self) -> Body {
+        self.collides = false;
+        self
+    }
+
+    pub fn with_shape_pose(mut self, local: Isometry3<f64>) -> Body {
+        for shape in &mut self.shapes {
+            shape.local_pose = local * shape.local_pose;
+        }
+        self
     }
 
     pub fn with_mass(mut self, mass: f64) -> Body {

@@ -11,6 +11,8 @@ use crate::scene::Scene;
 /// One episode of a task, a pure function of (task, variation, seed).
 #[derive(Debug, Clone)]
 pub struct Episode {
+    /// The task root's world pose this episode (RLBench's placement randomisation).
+    pub frame: Isometry3<f64>,
     pub scene: Scene,
     /// The instruction given to the policy, chosen by seed among the variation's instructions.
     pub instruction: String,

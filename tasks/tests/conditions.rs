@@ -168,20 +168,32 @@ fn placements_differ_per_seed_stay_in_bounds_and_repeat_per_seed() {
     for task in tasks::all() {
         let root = |seed| {
             let episode = tasks::episode(task.as_ref(), 0, seed).unwrap();
-            // The first body after the table is the task's root object, placed by the task frame.
-            episode.scene.bodies[1].pose
+            episode.frame
         };
         let poses: Vec<Isometry3<f64>> = (0..25).map(root).collect();
         for (i, a) in poses.iter().enumerate() {
             let t = a.translation.vector;
+            let (cx, cy) = (
+                tasks::placement::WORKSPACE_CENTRE[0],
+                tasks::placement::WORKSPACE_CENTRE[1],
+            );
+            let (hx, hy) = (
+                tasks::placement::WORKSPACE_HALF[0],
+                tasks::placement::WORKSPACE_HALF[1],
+            );
+            // The model's footprint stays inside the workspace; its root may sit up to the model's
+            // extent (under 0.45 m here) beyond, as in RLBench.
             assert!(
-                (-0.1..=0.6).contains(&t.x) && (-0.5..=0.5).contains(&t.y),
+                (t.x - cx).abs() <= hx + 0.45 && (t.y - cy).abs() <= hy + 0.45,
                 "{} seed {i}: root at {t:?}",
                 task.name()
             );
+            assert_eq!(t.z, tasks::placement::TABLE_TOP);
             for b in &poses[i + 1..] {
+                let moved = (a.translation.vector - b.translation.vector).norm()
+                    + a.rotation.angle_to(&b.rotation);
                 assert!(
-                    (a.translation.vector - b.translation.vector).norm() > 1e-6,
+                    moved > 1e-6,
                     "{}: two seeds gave one placement",
                     task.name()
                 );
@@ -203,4 +215,50 @@ fn placements_differ_per_seed_stay_in_bounds_and_repeat_per_seed() {
             "variation 1 does not exist"
         );
     }
+}
+
+#[test]
+fn sensor_tasks_need_their_objects_in_place() {
+    let detect = |pairs: &[(&str, &str)], grasped: &[&str]| HandSet {
+        detected: pairs
+            .iter()
+            .map(|(s, b)| (s.to_string(), b.to_string()))
+            .collect(),
+        grasped: grasped.iter().map(|b| b.to_string()).collect(),
+        ..HandSet::default()
+    };
+    let rubbish = success_of("put_rubbish_in_bin");
+    assert!(!all_hold(&rubbish, &detect(&[], &[])));
+    assert!(
+        !all_hold(&rubbish, &detect(&[("success", "tomato1")], &[])),
+        "a tomato in the bin is no success"
+    );
+    assert!(all_hold(&rubbish, &detect(&[("success", "rubbish")], &[])));
+    let phone = success_of("phone_on_base");
+    assert!(
+        !all_hold(&phone, &detect(&[("success", "phone")], &["phone"])),
+        "the phone must be released"
+    );
+    assert!(all_hold(&phone, &detect(&[("success", "phone")], &[])));
+    let umbrella = success_of("take_umbrella_out_of_umbrella_stand");
+    assert!(
+        !all_hold(&umbrella, &detect(&[("success", "umbrella")], &[])),
+        "still in the stand"
+    );
+    assert!(
+        all_hold(&umbrella, &detect(&[], &["umbrella"])),
+        "out of the stand"
+    );
+    let sweep = success_of("sweep_to_dustpan");
+    let four: Vec<(&str, &str)> = ["dirt0", "dirt1", "dirt2", "dirt3"]
+        .iter()
+        .map(|d| ("success", *d))
+        .collect();
+    assert!(
+        !all_hold(&sweep, &detect(&four, &["broom"])),
+        "all five bits of dirt are needed"
+    );
+    let mut five = four.clone();
+    five.push(("success", "dirt4"));
+    assert!(all_hold(&sweep, &detect(&five, &["broom"])));
 }

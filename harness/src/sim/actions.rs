@@ -245,7 +245,20 @@ impl World {
                 start.rotation.slerp(&goal.rotation, s),
             );
             let previous = *waypoints.last().unwrap();
-            match ik::solve(chain, &pose, &previous, &local) {
+            // From the previous waypoint first; if that descent stalls, with restarts, keeping the
+            // line only while the joints move continuously.
+            let solved = ik::solve(chain, &pose, &previous, &local).or_else(|_| {
+                ik::solve(
+                    chain,
+                    &pose,
+                    &previous,
+                    &IkOptions {
+                        restarts: 10,
+                        ..IkOptions::default()
+                    },
+                )
+            });
+            match solved {
                 Ok(sol) if max_jump(&sol.joints, &previous) < 0.5 => {
                     waypoints.push(std::array::from_fn(|i| sol.joints[i]));
                 }

@@ -555,7 +555,9 @@ fn insert_body(
             .position(pose_to_rapier(&pose))
             .density(density)
             .friction(body.friction as f32)
-            .restitution(body.restitution as f32);
+            .restitution(body.restitution as f32)
+            // A non-colliding body keeps its shape for rendering and sensor queries only.
+            .sensor(!body.collides);
         physics
             .colliders
             .insert_with_parent(collider, handle, &mut physics.bodies);

@@ -9,7 +9,7 @@ use robots::random::ChaCha8Rng;
 
 use crate::conditions::Condition;
 use crate::placement::{pose, TaskFrame};
-use crate::scene::{Body, BodyKind, Geometry, ObjectJoint, ObjectJointKind, Shape};
+use crate::scene::{Body, BodyKind, ObjectJoint, ObjectJointKind, Shape};
 use crate::task::{Episode, Keyframe, Task};
 
 pub struct CloseBox;
@@ -40,15 +40,6 @@ const PATH: [[f64; 2]; 10] = [
     [0.0940, 0.3727],
 ];
 
-fn cuboid(size: [f64; 3], centre: [f64; 3]) -> Shape {
-    Shape {
-        geometry: Geometry::Cuboid {
-            half_extents: Vector3::new(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
-        },
-        local_pose: Isometry3::translation(centre[0], centre[1], centre[2]),
-    }
-}
-
 impl Task for CloseBox {
     fn name(&self) -> &'static str {
         "close_box"
@@ -74,11 +65,11 @@ impl Task for CloseBox {
         // The box: AABB x[-0.205, 0.155] y[-0.03, 0.23] z[-0.0025, 0.148]; walls 1 cm thick, 15 cm high.
         let (cx, cy) = (-0.025, 0.1);
         let shapes = vec![
-            cuboid([0.35, 0.25, 0.001], [cx, cy, -0.002]),
-            cuboid([0.35, 0.01, 0.15], [cx, -0.025, 0.0725]),
-            cuboid([0.35, 0.01, 0.15], [cx, 0.225, 0.0725]),
-            cuboid([0.01, 0.25, 0.15], [-0.200, cy, 0.0725]),
-            cuboid([0.01, 0.25, 0.15], [0.150, cy, 0.0725]),
+            Shape::cuboid([0.35, 0.25, 0.001], [cx, cy, -0.002]),
+            Shape::cuboid([0.35, 0.01, 0.15], [cx, -0.025, 0.0725]),
+            Shape::cuboid([0.35, 0.01, 0.15], [cx, 0.225, 0.0725]),
+            Shape::cuboid([0.01, 0.25, 0.15], [-0.200, cy, 0.0725]),
+            Shape::cuboid([0.01, 0.25, 0.15], [0.150, cy, 0.0725]),
         ];
         let base = Body {
             name: "box_base".into(),
@@ -90,6 +81,7 @@ impl Task for CloseBox {
             restitution: 0.0,
             color: [0.55, 0.36, 0.22, 1.0],
             graspable: false,
+            collides: true,
         };
         // The lid, 0.35 (x) x 0.268 (y) x 0.01, declared at joint position 0, where it is raised
         // 0.2531 rad above flat (flat, i.e. closed, at the lower limit).
@@ -118,6 +110,7 @@ impl Task for CloseBox {
             friction: 0.0,
         };
         Episode {
+            frame: frame.pose,
             scene: super::scene(vec![base, lid], vec![joint], Vec::new()),
             instruction: super::instruction(rng, INSTRUCTIONS),
             success: vec![Condition::JointMoved {

@@ -102,6 +102,7 @@ impl Task for CloseLaptopLid {
             friction: 0.0,
         };
         Episode {
+            frame: frame.pose,
             scene: super::scene(vec![holder, base, lid], vec![joint], Vec::new()),
             instruction: super::instruction(rng, INSTRUCTIONS),
             success: vec![Condition::JointMoved {

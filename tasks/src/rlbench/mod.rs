@@ -3,6 +3,10 @@
 
 pub mod close_box;
 pub mod close_laptop_lid;
+pub mod phone_on_base;
+pub mod put_rubbish_in_bin;
+pub mod sweep_to_dustpan;
+pub mod take_umbrella_out_of_umbrella_stand;
 pub mod toilet_seat_down;
 
 use nalgebra::{Isometry3, Vector3};

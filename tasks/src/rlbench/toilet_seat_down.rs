@@ -36,22 +36,6 @@ const UP: f64 = 1.7453;
 /// The seat plate (0.225 x 0.2554 x 0.0113) lowered (joint position 0): centre in the task frame.
 const SEAT_DOWN_CENTRE: [f64; 3] = [-0.0057, 0.0910, 0.23655];
 
-fn shape(geometry: Geometry, centre: [f64; 3]) -> Shape {
-    Shape {
-        geometry,
-        local_pose: Isometry3::translation(centre[0], centre[1], centre[2]),
-    }
-}
-
-fn cuboid(size: [f64; 3], centre: [f64; 3]) -> Shape {
-    shape(
-        Geometry::Cuboid {
-            half_extents: Vector3::new(size[0] / 2.0, size[1] / 2.0, size[2] / 2.0),
-        },
-        centre,
-    )
-}
-
 impl Task for ToiletSeatDown {
     fn name(&self) -> &'static str {
         "toilet_seat_down"
@@ -77,22 +61,22 @@ impl Task for ToiletSeatDown {
         // Pedestal (cylinder 0.20 x 0.05), column (cylinder 0.1187 x 0.10), bowl under the seat
         // with its rim just below the lowered seat, cistern behind the hinge.
         let shapes = vec![
-            shape(
+            Shape::at(
                 Geometry::Cylinder {
                     radius: 0.10,
                     half_height: 0.025,
                 },
                 [-0.0054, 0.02, 0.0104],
             ),
-            shape(
+            Shape::at(
                 Geometry::Cylinder {
                     radius: 0.05935,
                     half_height: 0.05,
                 },
                 [-0.0054, 0.04, 0.0854],
             ),
-            cuboid([0.180, 0.2227, 0.0946], [-0.0054, 0.0774, 0.1827]),
-            cuboid([0.200, 0.0881, 0.2810], [-0.0054, -0.1253, 0.2738]),
+            Shape::cuboid([0.180, 0.2227, 0.0946], [-0.0054, 0.0774, 0.1827]),
+            Shape::cuboid([0.200, 0.0881, 0.2810], [-0.0054, -0.1253, 0.2738]),
         ];
         let toilet = Body {
             name: "toilet".into(),
@@ -104,6 +88,7 @@ impl Task for ToiletSeatDown {
             restitution: 0.0,
             color: [0.94, 0.94, 0.96, 1.0],
             graspable: false,
+            collides: true,
         };
         let seat_pose = Isometry3::translation(
             SEAT_DOWN_CENTRE[0],
@@ -132,6 +117,7 @@ impl Task for ToiletSeatDown {
             friction: 0.0,
         };
         Episode {
+            frame: frame.pose,
             scene: super::scene(vec![toilet, seat], vec![joint], Vec::new()),
             instruction: super::instruction(rng, INSTRUCTIONS),
             success: vec![Condition::JointMoved {
