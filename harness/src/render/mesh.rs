@@ -17,8 +17,9 @@ pub struct Vertex {
 
 pub const VERTEX_SIZE: u64 = std::mem::size_of::<Vertex>() as u64;
 
-/// Subdivisions of round shapes: enough for 128 px images, few enough for a software rasteriser.
-const ROUND_SUBDIVISIONS: u32 = 16;
+/// Subdivisions of round shapes: enough for 128 px images (16 looked the same there), few enough for a
+/// software rasteriser, which is vertex-bound on these scenes (16 -> 10 made llvmpipe 1.5x faster).
+const ROUND_SUBDIVISIONS: u32 = 10;
 
 pub fn pack_color(rgba: [f32; 4]) -> u32 {
     let c = rgba.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u32);
