@@ -3,11 +3,6 @@
 use harness::episode::run_expert;
 use harness::sim::SimConfig;
 
-/// Tasks whose expert is known to fall short of the bar, with the rate it must not drop below.
-/// sweep_to_dustpan: in some placements the sweep stalls (the arm stops 5-27 cm short) or the head
-/// passes over part of the 1 cm dirt; see the README's task table.
-const BELOW_BAR: &[(&str, usize)] = &[("sweep_to_dustpan", 19)];
-
 #[test]
 fn experts_solve_their_tasks() {
     let mut report = Vec::new();
@@ -27,16 +22,12 @@ fn experts_solve_their_tasks() {
             "{}: expert {successes}/25; failures {failures:?}",
             task.name()
         );
-        let floor = BELOW_BAR
-            .iter()
-            .find(|(name, _)| *name == task.name())
-            .map_or(24, |(_, floor)| *floor);
-        report.push((task.name(), successes, floor));
+        report.push((task.name(), successes));
     }
-    for (name, successes, floor) in &report {
+    for (name, successes) in &report {
         assert!(
-            successes >= floor,
-            "{name}: expert solved {successes}/25 (must be >= {floor})"
+            *successes >= 24,
+            "{name}: expert solved {successes}/25 (must be >= 24)"
         );
     }
 }

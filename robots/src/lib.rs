@@ -13,6 +13,7 @@ pub mod kinematics;
 pub mod mesh;
 pub mod model;
 pub mod panda;
+pub mod path;
 pub mod pose;
 pub mod random;
 pub mod urdf;

@@ -28,9 +28,6 @@ pub struct StepReport {
 const SETTLE_TIMEOUT: f64 = 0.5;
 /// Joint tracking error under which a keyframe counts as reached (rad).
 const SETTLED: f64 = 0.002;
-/// Cartesian spacing of the IK waypoints along a keyframe path (m, rad).
-const PATH_STEP_LINEAR: f64 = 0.01;
-const PATH_STEP_ANGULAR: f64 = 0.05;
 
 impl World {
     /// Runs one action. `stop` is asked after every control period (after every physics step along
@@ -217,65 +214,25 @@ impl World {
         Ok(report)
     }
 
-    /// Waypoints every centimetre (or 0.05 rad) along the straight line from the commanded pose,
-    /// each solved from the previous one; where that breaks, a joint-space line to a fresh solution
-    /// of the goal (RLBench falls back to a planner; collisions are not checked, as there).
+    /// The straight line from the commanded pose (`robots::path::linear`); where that breaks, a
+    /// joint-space line to a fresh solution of the goal (RLBench falls back to a planner; collisions
+    /// are not checked, as there).
     fn plan_keyframe_path(&self, target_world: &Isometry3<f64>) -> Result<Vec<PathSample>, String> {
         let chain = &self.robot.kinematics.arm;
         let base_inv = self.robot.base_pose.inverse();
         let start_q = self.controller.target;
-        let start = chain.forward(&start_q);
         let goal = base_inv * target_world;
-        let distance = (goal.translation.vector - start.translation.vector).norm();
-        let angle = start.rotation.angle_to(&goal.rotation);
-        let n = ((distance / PATH_STEP_LINEAR)
-            .max(angle / PATH_STEP_ANGULAR)
-            .ceil() as usize)
-            .max(1);
-        let local = IkOptions {
-            restarts: 0,
-            ..IkOptions::default()
-        };
-        let mut waypoints = vec![start_q];
-        let mut straight = true;
-        for k in 1..=n {
-            let s = k as f64 / n as f64;
-            let pose = Isometry3::from_parts(
-                Translation3::from(start.translation.vector.lerp(&goal.translation.vector, s)),
-                start.rotation.slerp(&goal.rotation, s),
-            );
-            let previous = *waypoints.last().unwrap();
-            // From the previous waypoint first; if that descent stalls, with restarts, keeping the
-            // line only while the joints move continuously.
-            let solved = ik::solve(chain, &pose, &previous, &local).or_else(|_| {
-                ik::solve(
-                    chain,
-                    &pose,
-                    &previous,
-                    &IkOptions {
-                        restarts: 10,
-                        ..IkOptions::default()
-                    },
-                )
-            });
-            match solved {
-                Ok(sol) if max_jump(&sol.joints, &previous) < 0.5 => {
-                    waypoints.push(std::array::from_fn(|i| sol.joints[i]));
-                }
-                _ => {
-                    straight = false;
-                    break;
-                }
+        let waypoints: Vec<[f64; 7]> = match robots::path::linear(chain, &start_q, &goal) {
+            Some(line) => line.iter().map(|q| std::array::from_fn(|i| q[i])).collect(),
+            None => {
+                let options = IkOptions {
+                    restarts: 40,
+                    ..IkOptions::default()
+                };
+                let sol = ik::solve(chain, &goal, &start_q, &options).map_err(|e| e.to_string())?;
+                vec![start_q, std::array::from_fn(|i| sol.joints[i])]
             }
-        }
-        if !straight {
-            let options = IkOptions {
-                restarts: 40,
-                ..IkOptions::default()
-            };
-            let sol = ik::solve(chain, &goal, &start_q, &options).map_err(|e| e.to_string())?;
-            waypoints = vec![start_q, std::array::from_fn(|i| sol.joints[i])];
-        }
+        };
         let max_velocity: [f64; 7] = std::array::from_fn(|i| {
             self.controller.max_velocity[i].min(self.config.path_max_velocity)
         });
@@ -304,13 +261,6 @@ impl World {
             self.controller.finger_goal = 0.0;
         }
     }
-}
-
-fn max_jump(a: &[f64], b: &[f64; 7]) -> f64 {
-    a.iter()
-        .zip(b)
-        .map(|(x, y)| (x - y).abs())
-        .fold(0.0, f64::max)
 }
 
 /// The sanitising rule of [`policy::action`]: wrong length or a non-finite value rejects the action.

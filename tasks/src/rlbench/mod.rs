@@ -53,8 +53,10 @@ pub fn scene(bodies: Vec<Body>, joints: Vec<ObjectJoint>, sensors: Vec<Sensor>) 
     }
 }
 
-/// RLBench rejects a placement whose waypoints the arm cannot reach by IK (collisions ignored) and
-/// draws again, up to 40 times. `sample` draws a task frame and the expert's keyframes for it.
+/// RLBench rejects a placement whose waypoints the arm cannot reach (collisions ignored) and draws
+/// again, up to 40 times. Here a placement must let the arm follow every keyframe along the straight
+/// line the engine will take, from RLBench's start configuration. `sample` draws a task frame and the
+/// expert's keyframes for it.
 pub fn place_reachable(
     rng: &mut robots::random::ChaCha8Rng,
     mut sample: impl FnMut(
@@ -64,17 +66,19 @@ pub fn place_reachable(
     const MAX_RESET_ATTEMPTS: usize = 40;
     let panda = robots::Panda::new();
     let base = Isometry3::translation(ROBOT_BASE[0], ROBOT_BASE[1], ROBOT_BASE[2]);
-    let options = robots::IkOptions {
-        restarts: 20,
-        ..robots::IkOptions::default()
+    let feasible = |keyframes: &[crate::Keyframe]| {
+        let mut q = robots::panda::RLBENCH_START.to_vec();
+        for k in keyframes {
+            match robots::path::linear(&panda.arm, &q, &(base.inverse() * k.pose)) {
+                Some(line) => q = line.last().expect("a path ends somewhere").clone(),
+                None => return false,
+            }
+        }
+        true
     };
     let mut last = sample(rng);
     for _ in 1..MAX_RESET_ATTEMPTS {
-        let reachable = last.1.iter().all(|k| {
-            let target = base.inverse() * k.pose;
-            robots::ik::solve(&panda.arm, &target, &robots::panda::RLBENCH_START, &options).is_ok()
-        });
-        if reachable {
+        if feasible(&last.1) {
             break;
         }
         last = sample(rng);
