@@ -51,17 +51,14 @@ impl Task for CloseBox {
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
         let pi = std::f64::consts::PI;
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame = TaskFrame::random(
-                rng,
-                0.0,
-                [-pi / 8.0, pi / 8.0],
-                [-0.2050, -0.2588],
-                [0.1550, 0.2300],
-            );
-            let expert = expert(&frame);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            0.0,
+            [-pi / 8.0, pi / 8.0],
+            [-0.2050, -0.2588],
+            [0.1550, 0.2300],
+            expert,
+        );
         // The box: AABB x[-0.205, 0.155] y[-0.03, 0.23] z[-0.0025, 0.148]; walls 1 cm thick, 15 cm high.
         let (cx, cy) = (-0.025, 0.1);
         let shapes = vec![

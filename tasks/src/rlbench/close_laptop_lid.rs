@@ -50,12 +50,14 @@ impl Task for CloseLaptopLid {
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
         let pi = std::f64::consts::PI;
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame =
-                TaskFrame::random(rng, 0.0, [-pi, pi], [-0.2140, -0.2240], [0.1860, 0.0885]);
-            let expert = expert(&frame);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            0.0,
+            [-pi, pi],
+            [-0.2140, -0.2240],
+            [0.1860, 0.0885],
+            expert,
+        );
         let holder = Body::cuboid(
             "laptop_holder",
             BodyKind::Dynamic,

@@ -11,7 +11,7 @@ pub mod toilet_seat_down;
 
 use nalgebra::{Isometry3, Vector3};
 
-use crate::placement::TABLE_TOP;
+use crate::placement::{TaskFrame, TABLE_TOP};
 use crate::scene::{
     rlbench_cameras, Body, BodyKind, CameraSpec, ObjectJoint, RobotPlacement, Scene, Sensor,
 };
@@ -59,10 +59,8 @@ pub fn scene(bodies: Vec<Body>, joints: Vec<ObjectJoint>, sensors: Vec<Sensor>) 
 /// expert's keyframes for it.
 pub fn place_reachable(
     rng: &mut robots::random::ChaCha8Rng,
-    mut sample: impl FnMut(
-        &mut robots::random::ChaCha8Rng,
-    ) -> (crate::placement::TaskFrame, Vec<crate::Keyframe>),
-) -> (crate::placement::TaskFrame, Vec<crate::Keyframe>) {
+    mut sample: impl FnMut(&mut robots::random::ChaCha8Rng) -> (TaskFrame, Vec<crate::Keyframe>),
+) -> (TaskFrame, Vec<crate::Keyframe>) {
     const MAX_RESET_ATTEMPTS: usize = 40;
     let panda = robots::Panda::new();
     let base = Isometry3::translation(ROBOT_BASE[0], ROBOT_BASE[1], ROBOT_BASE[2]);
@@ -84,6 +82,23 @@ pub fn place_reachable(
         last = sample(rng);
     }
     last
+}
+
+/// A task frame drawn by [`TaskFrame::random`] and the expert's keyframes for it, redrawn while the
+/// arm cannot follow them ([`place_reachable`]).
+pub fn place(
+    rng: &mut robots::random::ChaCha8Rng,
+    saved_yaw: f64,
+    yaw_bounds: [f64; 2],
+    bbox_min: [f64; 2],
+    bbox_max: [f64; 2],
+    expert: impl Fn(&TaskFrame) -> Vec<crate::Keyframe>,
+) -> (TaskFrame, Vec<crate::Keyframe>) {
+    place_reachable(rng, |rng| {
+        let frame = TaskFrame::random(rng, saved_yaw, yaw_bounds, bbox_min, bbox_max);
+        let keyframes = expert(&frame);
+        (frame, keyframes)
+    })
 }
 
 /// Picks the episode's instruction among a variation's.

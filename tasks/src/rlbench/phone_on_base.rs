@@ -37,12 +37,14 @@ impl Task for PhoneOnBase {
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
         let pi = std::f64::consts::PI;
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame =
-                TaskFrame::random(rng, 0.0, [-pi, pi], [-0.1409, -0.1087], [0.1488, 0.2685]);
-            let expert = expert(&frame);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            0.0,
+            [-pi, pi],
+            [-0.1409, -0.1087],
+            [0.1488, 0.2685],
+            expert,
+        );
         // Slab z[0.012, 0.037]; groove y[0.034, 0.098] between a raised front block and a back lip.
         let case = Body::compound(
             "phone_case",

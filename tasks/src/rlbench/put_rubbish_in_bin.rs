@@ -56,12 +56,14 @@ impl Task for PutRubbishInBin {
             tomatoes[t][0] = rx;
             tomatoes[t][1] = ry;
         }
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame =
-                TaskFrame::random(rng, 0.0, [-pi, pi], [-0.0149, -0.3820], [0.1883, 0.2854]);
-            let expert = expert(&frame, rubbish);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            0.0,
+            [-pi, pi],
+            [-0.0149, -0.3820],
+            [0.1883, 0.2854],
+            |frame| expert(frame, rubbish),
+        );
         let (cx, cy) = (BIN_AXIS[0], BIN_AXIS[1]);
         let (half, wall, height) = (0.1016, 0.005, 0.1905);
         let bin = Body::compound(

@@ -49,12 +49,14 @@ impl Task for SweepToDustpan {
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
         let pi = std::f64::consts::PI;
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame =
-                TaskFrame::random(rng, 0.0, [-pi, pi], [-0.3122, -0.4352], [0.1359, 0.4260]);
-            let expert = expert(&frame);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            0.0,
+            [-pi, pi],
+            [-0.3122, -0.4352],
+            [0.1359, 0.4260],
+            expert,
+        );
         let holder = Body::cuboid(
             "broom_holder",
             BodyKind::Dynamic,

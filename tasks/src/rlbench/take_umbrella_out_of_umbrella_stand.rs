@@ -37,12 +37,14 @@ impl Task for TakeUmbrellaOutOfUmbrellaStand {
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
         let pi = std::f64::consts::PI;
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame =
-                TaskFrame::random(rng, 0.0, [-pi, pi], [-0.0014, -0.1509], [0.1034, -0.0462]);
-            let expert = expert(&frame);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            0.0,
+            [-pi, pi],
+            [-0.0014, -0.1509],
+            [0.1034, -0.0462],
+            expert,
+        );
         let (cx, cy) = (AXIS[0], AXIS[1]);
         let (half, wall, height) = (0.0524, 0.006, 0.2032);
         let stand = Body::compound(

@@ -47,17 +47,14 @@ impl Task for ToiletSeatDown {
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
         let pi = std::f64::consts::PI;
-        let (frame, expert) = super::place_reachable(rng, |rng| {
-            let frame = TaskFrame::random(
-                rng,
-                pi / 2.0,
-                [-pi / 4.0, pi / 4.0],
-                [-0.1182, -0.1761],
-                [0.1068, 0.2011],
-            );
-            let expert = expert(&frame);
-            (frame, expert)
-        });
+        let (frame, expert) = super::place(
+            rng,
+            pi / 2.0,
+            [-pi / 4.0, pi / 4.0],
+            [-0.1182, -0.1761],
+            [0.1068, 0.2011],
+            expert,
+        );
         // Pedestal (cylinder 0.20 x 0.05), column (cylinder 0.1187 x 0.10), bowl under the seat
         // with its rim just below the lowered seat, cistern behind the hinge.
         let shapes = vec![
