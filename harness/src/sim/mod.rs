@@ -9,10 +9,12 @@
 //! - [`config`]: rates, solver, contacts, gains.
 
 pub mod actions;
+mod build;
 pub mod config;
 pub mod control;
 pub mod convert;
 pub mod grasp;
+mod queries;
 pub mod robot;
 pub mod scenes;
 pub mod world;

@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use nalgebra::Isometry3;
 use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::*;
-use tasks::{BodyKind, Geometry, ObjectJointKind, Scene, SensorVolume, WorldView};
+use tasks::{ObjectJointKind, Scene, SensorVolume, WorldView};
 
 use super::config::{GraspMode, SimConfig};
 use super::control::Controller;
@@ -39,18 +39,18 @@ pub(crate) struct SceneBody {
 }
 
 #[derive(Debug, Clone)]
-struct SceneJoint {
-    name: String,
-    handle: MultibodyJointHandle,
-    coord: usize,
+pub(crate) struct SceneJoint {
+    pub(crate) name: String,
+    pub(crate) handle: MultibodyJointHandle,
+    pub(crate) coord: usize,
 }
 
 #[derive(Debug, Clone)]
-struct SceneSensor {
-    name: String,
-    shape: SharedShape,
-    pose: Isometry3<f64>,
-    attached_to: Option<RigidBodyHandle>,
+pub(crate) struct SceneSensor {
+    pub(crate) name: String,
+    pub(crate) shape: SharedShape,
+    pub(crate) pose: Isometry3<f64>,
+    pub(crate) attached_to: Option<RigidBodyHandle>,
 }
 
 pub struct World {
@@ -58,9 +58,9 @@ pub struct World {
     pub(crate) physics: PhysicsWorld,
     pub robot: PandaSim,
     pub(crate) bodies: Vec<SceneBody>,
-    body_index: HashMap<String, usize>,
-    joints: Vec<SceneJoint>,
-    sensors: Vec<SceneSensor>,
+    pub(crate) body_index: HashMap<String, usize>,
+    pub(crate) joints: Vec<SceneJoint>,
+    pub(crate) sensors: Vec<SceneSensor>,
     pub(crate) controller: Controller,
     /// Bodies welded to the hand by the `attach` grasp, with their joints.
     pub(crate) attached: Vec<(usize, ImpulseJointHandle)>,
@@ -116,7 +116,7 @@ impl World {
                     body.name
                 )));
             }
-            let handle = insert_body(&mut physics, body)?;
+            let handle = super::build::insert_body(&mut physics, body)?;
             bodies.push(SceneBody {
                 name: body.name.clone(),
                 handle,
@@ -385,7 +385,7 @@ impl World {
     }
 
     /// The rigid body and the offset of a scene body or robot link.
-    fn frame_of(&self, name: &str) -> Option<(RigidBodyHandle, Isometry3<f64>)> {
+    pub(crate) fn frame_of(&self, name: &str) -> Option<(RigidBodyHandle, Isometry3<f64>)> {
         if let Some(b) = self.body(name) {
             return Some((b.handle, Isometry3::identity()));
         }
@@ -394,7 +394,7 @@ impl World {
     }
 
     /// The colliders of a scene body, or of the robot link's body.
-    fn colliders_of(&self, name: &str) -> Vec<ColliderHandle> {
+    pub(crate) fn colliders_of(&self, name: &str) -> Vec<ColliderHandle> {
         match self.frame_of(name) {
             Some((body, _)) => self.physics.bodies[body].colliders().to_vec(),
             None => Vec::new(),
@@ -504,215 +504,6 @@ impl World {
     }
 }
 
-fn insert_body(
-    physics: &mut PhysicsWorld,
-    body: &tasks::Body,
-) -> Result<RigidBodyHandle, SimError> {
-    let invalid = |m: String| SimError::InvalidScene(format!("body '{}': {m}", body.name));
-    if body.shapes.is_empty() {
-        return Err(invalid("has no shape".into()));
-    }
-    let builder = match body.kind {
-        BodyKind::Fixed => RigidBodyBuilder::fixed(),
-        // No sleeping: a lid left resting on the fingers must fall when they leave, and rapier only
-        // wakes a sleeping body on contact changes.
-        BodyKind::Dynamic => RigidBodyBuilder::dynamic().can_sleep(false),
-        BodyKind::Kinematic => RigidBodyBuilder::kinematic_position_based(),
-    };
-    let handle = physics
-        .bodies
-        .insert(builder.pose(pose_to_rapier(&body.pose)));
-    let mut shapes = Vec::with_capacity(body.shapes.len());
-    for shape in &body.shapes {
-        let (shared, fix) = scene_shape(&shape.geometry).map_err(invalid)?;
-        if matches!(shape.geometry, Geometry::TriMesh { .. }) && body.kind == BodyKind::Dynamic {
-            return Err(invalid(
-                "a triangle mesh cannot be dynamic; use a convex hull".into(),
-            ));
-        }
-        shapes.push((shared, shape.local_pose * fix));
-    }
-    let volume: f32 = shapes
-        .iter()
-        .map(|(s, _)| s.mass_properties(1.0).mass())
-        .sum();
-    let density = if body.kind == BodyKind::Dynamic {
-        if !(body.mass.is_finite() && body.mass > 0.0) {
-            return Err(invalid(format!(
-                "a dynamic body needs a mass > 0, got {}",
-                body.mass
-            )));
-        }
-        if volume <= 0.0 {
-            return Err(invalid("its shapes have no volume".into()));
-        }
-        body.mass as f32 / volume
-    } else {
-        0.0
-    };
-    for (shape, pose) in shapes {
-        let collider = ColliderBuilder::new(shape)
-            .position(pose_to_rapier(&pose))
-            .density(density)
-            .friction(body.friction as f32)
-            .restitution(body.restitution as f32)
-            // A non-colliding body keeps its shape for rendering and sensor queries only.
-            .sensor(!body.collides);
-        physics
-            .colliders
-            .insert_with_parent(collider, handle, &mut physics.bodies);
-    }
-    Ok(handle)
-}
-
-fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), String> {
-    let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
-    let positive = |v: f64, what: &str| {
-        if v.is_finite() && v > 0.0 {
-            Ok(v as f32)
-        } else {
-            Err(format!("{what} must be > 0, got {v}"))
-        }
-    };
-    Ok(match geometry {
-        Geometry::Cuboid { half_extents: h } => (
-            SharedShape::cuboid(
-                positive(h.x, "half extent")?,
-                positive(h.y, "half extent")?,
-                positive(h.z, "half extent")?,
-            ),
-            Isometry3::identity(),
-        ),
-        Geometry::Sphere { radius } => (
-            SharedShape::ball(positive(*radius, "radius")?),
-            Isometry3::identity(),
-        ),
-        Geometry::Cylinder {
-            radius,
-            half_height,
-        } => (
-            SharedShape::cylinder(
-                positive(*half_height, "half height")?,
-                positive(*radius, "radius")?,
-            ),
-            z_up,
-        ),
-        Geometry::Capsule {
-            radius,
-            half_height,
-        } => (
-            SharedShape::capsule_z(
-                positive(*half_height, "half height")?,
-                positive(*radius, "radius")?,
-            ),
-            Isometry3::identity(),
-        ),
-        Geometry::ConvexHull { points } => {
-            let points: Vec<rapier3d::math::Vector> = points
-                .iter()
-                .map(|p| rapier3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
-                .collect();
-            (
-                SharedShape::convex_hull(&points).ok_or("the convex hull is degenerate")?,
-                Isometry3::identity(),
-            )
-        }
-        Geometry::TriMesh {
-            vertices,
-            triangles,
-        } => {
-            let vertices: Vec<rapier3d::math::Vector> = vertices
-                .iter()
-                .map(|p| rapier3d::math::Vector::new(p.x as f32, p.y as f32, p.z as f32))
-                .collect();
-            let n = vertices.len() as u32;
-            if triangles.iter().any(|t| t.iter().any(|&i| i >= n)) {
-                return Err("a triangle refers to a vertex that does not exist".into());
-            }
-            (
-                SharedShape::trimesh(vertices, triangles.clone()).map_err(|e| e.to_string())?,
-                Isometry3::identity(),
-            )
-        }
-    })
-}
-
-impl WorldView for World {
-    fn time(&self) -> f64 {
-        World::time(self)
-    }
-
-    fn body_pose(&self, body: &str) -> Option<Isometry3<f64>> {
-        self.body(body)
-            .map(|b| pose_from_rapier(self.physics.bodies[b.handle].position()))
-    }
-
-    fn link_pose(&self, link: &str) -> Option<Isometry3<f64>> {
-        let id = self.robot.kinematics.model.link_id(link)?;
-        Some(self.robot.link_pose(&self.physics.bodies, id))
-    }
-
-    fn tcp_pose(&self) -> Isometry3<f64> {
-        self.robot.tcp_pose(&self.physics.bodies)
-    }
-
-    fn arm_joints(&self) -> [f64; 7] {
-        self.robot.arm_positions(&self.physics.multibody_joints)
-    }
-
-    fn gripper_opening(&self) -> f64 {
-        self.robot
-            .finger_positions(&self.physics.multibody_joints)
-            .iter()
-            .sum()
-    }
-
-    fn grasped(&self) -> Vec<String> {
-        self.attached
-            .iter()
-            .map(|(i, _)| self.bodies[*i].name.clone())
-            .collect()
-    }
-
-    fn joint_position(&self, joint: &str) -> Option<f64> {
-        let j = self.joints.iter().find(|j| j.name == joint)?;
-        let (mb, link) = self.physics.multibody_joints.get(j.handle)?;
-        Some(mb.link(link)?.joint.coords()[j.coord] as f64)
-    }
-
-    fn joint_velocity(&self, joint: &str) -> Option<f64> {
-        let j = self.joints.iter().find(|j| j.name == joint)?;
-        let (mb, link) = self.physics.multibody_joints.get(j.handle)?;
-        Some(mb.joint_velocity(mb.link(link)?)[0] as f64)
-    }
-
-    fn in_contact(&self, a: &str, b: &str) -> bool {
-        let (ca, cb) = (self.colliders_of(a), self.colliders_of(b));
-        ca.iter().any(|&x| {
-            cb.iter().any(|&y| {
-                self.physics
-                    .narrow_phase
-                    .contact_pair(x, y)
-                    .is_some_and(|pair| pair.has_any_active_contact())
-            })
-        })
-    }
-
-    fn in_sensor(&self, sensor: &str, body: &str) -> bool {
-        let Some(sensor) = self.sensors.iter().find(|s| s.name == sensor) else {
-            return false;
-        };
-        let Some((handle, _)) = self.frame_of(body) else {
-            return false;
-        };
-        let pose = match sensor.attached_to {
-            Some(parent) => pose_from_rapier(self.physics.bodies[parent].position()) * sensor.pose,
-            None => sensor.pose,
-        };
-        self.overlaps(handle, sensor.shape.as_ref(), &pose)
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -722,7 +513,7 @@ mod tests {
         let mut scene = scenes::robot_on_table(robots::panda::READY);
         scene.bodies.push(tasks::Body::cuboid(
             "cube",
-            BodyKind::Dynamic,
+            tasks::BodyKind::Dynamic,
             Isometry3::translation(0.5, 0.3, 0.03),
             nalgebra::Vector3::new(0.025, 0.025, 0.025),
         ));

@@ -1,0 +1,83 @@
+//! The [`WorldView`] that success conditions and experts read.
+
+use nalgebra::Isometry3;
+use tasks::WorldView;
+
+use super::convert::pose_from_rapier;
+use super::world::World;
+
+impl WorldView for World {
+    fn time(&self) -> f64 {
+        World::time(self)
+    }
+
+    fn body_pose(&self, body: &str) -> Option<Isometry3<f64>> {
+        self.body(body)
+            .map(|b| pose_from_rapier(self.physics.bodies[b.handle].position()))
+    }
+
+    fn link_pose(&self, link: &str) -> Option<Isometry3<f64>> {
+        let id = self.robot.kinematics.model.link_id(link)?;
+        Some(self.robot.link_pose(&self.physics.bodies, id))
+    }
+
+    fn tcp_pose(&self) -> Isometry3<f64> {
+        self.robot.tcp_pose(&self.physics.bodies)
+    }
+
+    fn arm_joints(&self) -> [f64; 7] {
+        self.robot.arm_positions(&self.physics.multibody_joints)
+    }
+
+    fn gripper_opening(&self) -> f64 {
+        self.robot
+            .finger_positions(&self.physics.multibody_joints)
+            .iter()
+            .sum()
+    }
+
+    fn grasped(&self) -> Vec<String> {
+        self.attached
+            .iter()
+            .map(|(i, _)| self.bodies[*i].name.clone())
+            .collect()
+    }
+
+    fn joint_position(&self, joint: &str) -> Option<f64> {
+        let j = self.joints.iter().find(|j| j.name == joint)?;
+        let (mb, link) = self.physics.multibody_joints.get(j.handle)?;
+        Some(mb.link(link)?.joint.coords()[j.coord] as f64)
+    }
+
+    fn joint_velocity(&self, joint: &str) -> Option<f64> {
+        let j = self.joints.iter().find(|j| j.name == joint)?;
+        let (mb, link) = self.physics.multibody_joints.get(j.handle)?;
+        Some(mb.joint_velocity(mb.link(link)?)[0] as f64)
+    }
+
+    fn in_contact(&self, a: &str, b: &str) -> bool {
+        let (ca, cb) = (self.colliders_of(a), self.colliders_of(b));
+        ca.iter().any(|&x| {
+            cb.iter().any(|&y| {
+                self.physics
+                    .narrow_phase
+                    .contact_pair(x, y)
+                    .is_some_and(|pair| pair.has_any_active_contact())
+            })
+        })
+    }
+
+    fn in_sensor(&self, sensor: &str, body: &str) -> bool {
+        let Some(sensor) = self.sensors.iter().find(|s| s.name == sensor) else {
+            return false;
+        };
+        let Some((handle, _)) = self.frame_of(body) else {
+            return false;
+        };
+        let pose = match sensor.attached_to {
+            Some(parent) => pose_from_rapier(self.physics.bodies[parent].position()) * sensor.pose,
+            None => sensor.pose,
+        };
+        self.overlaps(handle, sensor.shape.as_ref(), &pose)
+    }
+}
