@@ -72,9 +72,12 @@ fn evaluate(args: RunArgs) -> Result<(), Failure> {
             "no task given: pass --task NAME (see `harness --help`)".to_string(),
         ));
     }
+    for task in &args.tasks {
+        crate::list_cmd::find_task(task)?;
+    }
     Err(Failure::NotYet(format!(
-        "cannot evaluate {}: evaluation runs are not built yet. The simulation world (issue #3), the \
-         tasks (#5) and the evaluation loop (#7) come next; today `harness robot info|fk|ik` works.",
+        "cannot evaluate {}: evaluation runs are not built yet (issue #7). Today: `harness list`, \
+         `harness render --task T`, `harness robot info|fk|ik`, `harness bench sim|render`.",
         args.tasks.join(", ")
     )))
 }

@@ -165,6 +165,7 @@ fn bad_arguments_name_the_input_and_exit_2() {
         ),
         (&["robot", "fk", "--joints", "a,b"], "invalid value"),
         (&["--task"], "--task"),
+        (&["--task", "make_coffee"], "unknown task 'make_coffee'"),
     ];
     for (args, needle) in cases {
         let output = harness(args);
