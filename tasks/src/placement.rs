@@ -75,9 +75,8 @@ impl TaskFrame {
 
 /// A pose from a position and a quaternion (w, x, y, z), as the reference tables list them.
 pub fn pose(position: [f64; 3], quaternion_wxyz: [f64; 4]) -> Isometry3<f64> {
-    let [w, x, y, z] = quaternion_wxyz;
-    Isometry3::from_parts(
-        Translation3::new(position[0], position[1], position[2]),
-        UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(w, x, y, z)),
-    )
+    let [x, y, z] = position;
+    let [qw, qx, qy, qz] = quaternion_wxyz;
+    robots::pose::pose_from_xyz_wxyz([x, y, z, qw, qx, qy, qz])
+        .expect("reference poses are finite with unit quaternions")
 }

@@ -69,7 +69,7 @@ pub(crate) fn insert_body(
 }
 
 fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), String> {
-    let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
+    let z_up = super::convert::cylinder_z_up();
     let positive = |v: f64, what: &str| {
         if v.is_finite() && v > 0.0 {
             Ok(v as f32)

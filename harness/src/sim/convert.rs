@@ -29,3 +29,8 @@ pub fn vec_to_rapier(v: &Vector3<f64>) -> Vector {
 pub fn vec_from_rapier(v: Vector) -> Vector3<f64> {
     Vector3::new(v.x as f64, v.y as f64, v.z as f64)
 }
+
+/// Rapier's cylinders stand along y; URDF's and the scene's along z. This turns the one into the other.
+pub fn cylinder_z_up() -> Isometry3<f64> {
+    Isometry3::rotation(Vector3::x() * std::f64::consts::FRAC_PI_2)
+}

@@ -360,7 +360,7 @@ impl PandaSim {
 pub(crate) fn robot_shape(
     geometry: &RobotGeometry,
 ) -> Result<(SharedShape, Isometry3<f64>), String> {
-    let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
+    let z_up = super::convert::cylinder_z_up();
     Ok(match geometry {
         RobotGeometry::Box { size } => (
             SharedShape::cuboid(

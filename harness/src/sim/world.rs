@@ -224,7 +224,7 @@ impl World {
                     half_height,
                 } => SharedShape::cylinder(half_height as f32, radius as f32),
             };
-            let z_up = Isometry3::rotation(nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2);
+            let z_up = super::convert::cylinder_z_up();
             let pose = match sensor.volume {
                 SensorVolume::Cylinder { .. } => sensor.pose * z_up,
                 SensorVolume::Box { .. } => sensor.pose,
