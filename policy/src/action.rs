@@ -60,10 +60,6 @@ impl ActionMode {
             ActionMode::EePose => "ee_pose",
         }
     }
-
-    pub fn from_name(name: &str) -> Option<ActionMode> {
-        ActionMode::ALL.into_iter().find(|m| m.name() == name)
-    }
 }
 
 /// Largest joint delta per control step in [`ActionMode::JointPositionDelta`] (rad).

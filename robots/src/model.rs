@@ -264,9 +264,4 @@ impl RobotModel {
         path.reverse();
         path
     }
-
-    /// The limits of each DoF, in joint-vector order.
-    pub fn dof_limits(&self) -> Vec<JointLimits> {
-        self.dofs.iter().map(|&j| self.joints[j].limits).collect()
-    }
 }

@@ -51,6 +51,12 @@ pub struct Panda {
 }
 
 impl Panda {
+    /// One parsed copy for the whole process (the URDF is parsed once, not per episode).
+    pub fn shared() -> &'static Panda {
+        static SHARED: std::sync::OnceLock<Panda> = std::sync::OnceLock::new();
+        SHARED.get_or_init(Panda::new)
+    }
+
     pub fn new() -> Panda {
         let model = load_urdf_str(
             URDF,

@@ -300,13 +300,6 @@ impl Body {
         self
     }
 
-    pub fn with_shape_pose(mut self, local: Isometry3<f64>) -> Body {
-        for shape in &mut self.shapes {
-            shape.local_pose = local * shape.local_pose;
-        }
-        self
-    }
-
     pub fn with_mass(mut self, mass: f64) -> Body {
         self.mass = mass;
         self

@@ -123,7 +123,8 @@ impl Renderer {
         let mut slots: Vec<RigidBodyHandle> = Vec::new();
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut labels: Vec<(u32, String)> = Vec::new();
-        for part in world.render_parts() {
+        let parts = world.render_parts();
+        for part in &parts {
             let slot = match slots.iter().position(|h| *h == part.body) {
                 Some(slot) => slot,
                 None => {
@@ -161,7 +162,7 @@ impl Renderer {
         self.body_slots = slots;
         labels.sort();
         self.labels = labels;
-        self.light_view_proj = light_view_projection(world);
+        self.light_view_proj = light_view_projection(world, &parts);
         Ok(())
     }
 
@@ -537,10 +538,10 @@ fn push_matrix(bytes: &mut Vec<u8>, m: &Matrix4<f64>) {
 }
 
 /// An orthographic view along the light covering the scene's bodies as placed at load time.
-fn light_view_projection(world: &World) -> Matrix4<f64> {
+fn light_view_projection(world: &World, parts: &[crate::sim::world::RenderPart]) -> Matrix4<f64> {
     let mut centre = Vector3::zeros();
     let mut count = 0.0;
-    for part in world.render_parts() {
+    for part in parts {
         centre += pose_from_rapier(world.physics.bodies[part.body].position())
             .translation
             .vector;

@@ -45,11 +45,13 @@ pub(crate) struct Controller {
 }
 
 impl Controller {
-    pub fn new(placement: &RobotPlacement, config: &SimConfig) -> Controller {
-        let panda = robots::Panda::new();
+    pub fn new(placement: &RobotPlacement, config: &SimConfig, robot: &PandaSim) -> Controller {
+        let model = &robot.kinematics.model;
         let limits = |i: usize| {
-            let model = &panda.model;
-            model.joints[model.joint_id(robots::panda::ARM_JOINTS[i]).unwrap()].limits
+            model.joints[model
+                .joint_id(robots::panda::ARM_JOINTS[i])
+                .expect("arm joint")]
+            .limits
         };
         let opening = placement
             .finger_opening

@@ -57,7 +57,7 @@ impl PandaSim {
         placement: &RobotPlacement,
         config: &SimConfig,
     ) -> Result<PandaSim, String> {
-        let kinematics = Panda::new();
+        let kinematics = Panda::shared().clone();
         let model = &kinematics.model;
         let mut q = vec![0.0; model.dofs.len()];
         kinematics.arm.to_model_q(&placement.arm_joints, &mut q);

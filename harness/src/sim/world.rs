@@ -8,7 +8,7 @@ use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::*;
 use tasks::{ObjectJointKind, Scene, SensorVolume, WorldView};
 
-use super::config::{GraspMode, SimConfig};
+use super::config::SimConfig;
 use super::control::Controller;
 use super::convert::{pose_from_rapier, pose_to_rapier, vec_to_rapier};
 use super::robot::PandaSim;
@@ -237,7 +237,7 @@ impl World {
             });
         }
 
-        let controller = Controller::new(&scene.robot, &config);
+        let controller = Controller::new(&scene.robot, &config, &robot);
         let mut world = World {
             config,
             physics,
@@ -325,16 +325,14 @@ impl World {
                     distance: p.length() as f64,
                 });
             }
-            let speed = v.length().max(
-                w.length() * (self.config.max_linear_speed / self.config.max_angular_speed) as f32,
-            );
             if v.length() as f64 > self.config.max_linear_speed
                 || w.length() as f64 > self.config.max_angular_speed
             {
+                let speed = (v.length() as f64).max(w.length() as f64);
                 return Err(SimError::Exploding {
                     time,
                     body: name(),
-                    speed: speed as f64,
+                    speed,
                 });
             }
         }
@@ -399,16 +397,6 @@ impl World {
             Some((body, _)) => self.physics.bodies[body].colliders().to_vec(),
             None => Vec::new(),
         }
-    }
-
-    pub fn scene_bodies(&self) -> impl Iterator<Item = (&str, Isometry3<f64>, [f32; 4])> {
-        self.bodies.iter().map(|b| {
-            (
-                b.name.as_str(),
-                pose_from_rapier(self.physics.bodies[b.handle].position()),
-                b.color,
-            )
-        })
     }
 
     /// Whether any part of `body` overlaps the volume (a box in `volume_pose`'s frame).
@@ -497,10 +485,6 @@ impl World {
             .contact_pairs()
             .filter(|p| p.has_any_active_contact())
             .count()
-    }
-
-    pub fn grasp_mode(&self) -> GraspMode {
-        self.config.grasp
     }
 }
 

@@ -62,7 +62,7 @@ pub fn place_reachable(
     mut sample: impl FnMut(&mut robots::random::ChaCha8Rng) -> (TaskFrame, Vec<crate::Keyframe>),
 ) -> (TaskFrame, Vec<crate::Keyframe>) {
     const MAX_RESET_ATTEMPTS: usize = 40;
-    let panda = robots::Panda::new();
+    let panda = robots::Panda::shared();
     let base = Isometry3::translation(ROBOT_BASE[0], ROBOT_BASE[1], ROBOT_BASE[2]);
     let feasible = |keyframes: &[crate::Keyframe]| {
         let mut q = robots::panda::RLBENCH_START.to_vec();
