@@ -1,10 +1,11 @@
 //! Running one task episode in the simulated world. Today: the scripted expert through the public
-//! `ee_pose` action interface; the policy loop of issue #7 builds on the same pieces.
+//! `ee_pose` and `ee_delta` action interfaces; the policy loop of issue #7 builds on the same pieces.
 
 use policy::ActionMode;
-use tasks::conditions::all_hold;
+use tasks::conditions::{all_hold, progress};
 use tasks::{Episode, Task};
 
+use crate::expert::KeyframeFollower;
 use crate::sim::{SimConfig, SimError, World};
 
 /// Control steps RLBench lets a freshly placed scene settle before the first action.
@@ -13,9 +14,11 @@ pub const SETTLE_STEPS: usize = 10;
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExpertOutcome {
     pub success: bool,
-    /// Keyframe actions taken (at most the task's `ee_pose` step limit).
+    /// Actions taken (at most the task's step limit in the mode).
     pub actions: usize,
     pub control_steps: usize,
+    /// The task's graded progress after the last step (the removed fraction of marks), if any.
+    pub progress: Option<f64>,
     pub error: Option<String>,
 }
 
@@ -28,14 +31,33 @@ pub fn start(episode: &Episode, config: SimConfig) -> Result<World, SimError> {
     Ok(world)
 }
 
-/// Runs the expert's keyframes, stopping as soon as every success condition holds.
+/// Runs the expert in the task's own action mode ([`Task::default_action_mode`]).
 pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> ExpertOutcome {
+    run_expert_in(task, episode, config, task.default_action_mode())
+}
+
+/// Runs the expert, stopping as soon as every success condition holds: in `ee_pose` its keyframes
+/// one action each, in `ee_delta` the same keyframes followed step by step ([`KeyframeFollower`]).
+pub fn run_expert_in(
+    task: &dyn Task,
+    episode: &Episode,
+    config: SimConfig,
+    mode: ActionMode,
+) -> ExpertOutcome {
     let mut outcome = ExpertOutcome {
         success: false,
         actions: 0,
         control_steps: 0,
+        progress: None,
         error: None,
     };
+    if !matches!(mode, ActionMode::EePose | ActionMode::EeDelta) {
+        outcome.error = Some(format!(
+            "the scripted expert acts in ee_pose or ee_delta, not {}",
+            mode.name()
+        ));
+        return outcome;
+    }
     let mut world = match start(episode, config) {
         Ok(world) => world,
         Err(e) => {
@@ -43,16 +65,26 @@ pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> Expe
             return outcome;
         }
     };
-    let limit = task.step_limit(ActionMode::EePose);
+    let limit = task.step_limit(mode);
+    let mut follower = KeyframeFollower::new(&episode.expert);
+    let mut keyframes = episode.expert.iter();
     let mut succeeded = |w: &World| all_hold(&episode.success, w);
-    for keyframe in episode.expert.iter().take(limit) {
-        match world.act(ActionMode::EePose, &keyframe.action(), &mut succeeded) {
+    while outcome.actions < limit {
+        let action: Vec<f64> = match mode {
+            ActionMode::EePose => match keyframes.next() {
+                Some(k) => k.action().to_vec(),
+                None => break,
+            },
+            _ if follower.finished() => break,
+            _ => follower.action(&world).to_vec(),
+        };
+        match world.act(mode, &action, &mut succeeded) {
             Ok(report) => {
                 outcome.actions += 1;
                 outcome.control_steps += report.control_steps;
                 if let Some(why) = report.unreachable {
                     tracing::debug!(
-                        "{}: keyframe {} unreachable: {why}",
+                        "{}: action {} unreachable: {why}",
                         task.name(),
                         outcome.actions
                     );
@@ -63,6 +95,7 @@ pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> Expe
                 return outcome;
             }
         }
+        outcome.progress = progress(&episode.success, &world);
         if all_hold(&episode.success, &world) {
             outcome.success = true;
             return outcome;
@@ -76,6 +109,7 @@ pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> Expe
             return outcome;
         }
         outcome.control_steps += 1;
+        outcome.progress = progress(&episode.success, &world);
         if all_hold(&episode.success, &world) {
             outcome.success = true;
             break;

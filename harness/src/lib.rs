@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod cli;
 pub mod episode;
+pub mod expert;
 pub mod failure;
 pub mod list_cmd;
 pub mod logging;

@@ -494,6 +494,7 @@ fn world_queries_answer_what_tasks_ask() {
         initial_position: -1.0,
         damping: 0.01,
         friction: 0.0,
+        socket: None,
     });
     scene.bodies.push(Body::cuboid(
         "puck",
@@ -537,6 +538,7 @@ fn world_queries_answer_what_tasks_ask() {
         initial_position: 0.05,
         damping: 1.0,
         friction: 0.5,
+        socket: None,
     });
     let mut world = World::new(&scene, SimConfig::default()).unwrap();
     assert!(

@@ -1,33 +1,115 @@
-//! Each task's expert over 25 seeded episodes. Issue #5's bar is at least 24 successes.
+//! Each task's expert over 25 seeded episodes per variation, in the task's own action mode
+//! (`ee_pose` keyframes on RLBench, `ee_delta` steps on the real-world tasks). The bar is at least
+//! 24 successes (issues #5 and #6), and 20 for pick_and_place in the `physical` grasp mode.
 
-use harness::episode::run_expert;
-use harness::sim::SimConfig;
+use harness::episode::{run_expert, run_expert_in};
+use harness::sim::{GraspMode, SimConfig};
+use policy::ActionMode;
+
+const TRIALS: u64 = 25;
+
+/// Successes of the expert over the seeds, printing the failures.
+fn solved(
+    task: &dyn tasks::Task,
+    variation: usize,
+    config: &SimConfig,
+    mode: ActionMode,
+) -> usize {
+    let mut failures = Vec::new();
+    for seed in 0..TRIALS {
+        let episode = tasks::episode(task, variation, seed).unwrap();
+        let outcome = run_expert_in(task, &episode, config.clone(), mode);
+        if !outcome.success {
+            failures.push((seed, outcome));
+        }
+    }
+    let successes = TRIALS as usize - failures.len();
+    eprintln!(
+        "{} {} ({}, {:?} grasp): expert {successes}/{TRIALS}; failures {failures:?}",
+        task.name(),
+        task.variation_name(variation),
+        mode.name(),
+        config.grasp
+    );
+    successes
+}
 
 #[test]
 fn experts_solve_their_tasks() {
     let mut report = Vec::new();
     for task in tasks::all() {
-        let mut successes = 0;
-        let mut failures = Vec::new();
-        for seed in 0..25 {
-            let episode = tasks::episode(task.as_ref(), 0, seed).unwrap();
-            let outcome = run_expert(task.as_ref(), &episode, SimConfig::default());
-            if outcome.success {
-                successes += 1;
-            } else {
-                failures.push((seed, outcome));
-            }
+        for variation in 0..task.variations() {
+            let successes = solved(
+                task.as_ref(),
+                variation,
+                &SimConfig::default(),
+                task.default_action_mode(),
+            );
+            report.push((task.name(), task.variation_name(variation), successes));
         }
-        eprintln!(
-            "{}: expert {successes}/25; failures {failures:?}",
-            task.name()
-        );
-        report.push((task.name(), successes));
     }
-    for (name, successes) in &report {
+    for (name, variation, successes) in &report {
         assert!(
             *successes >= 24,
-            "{name}: expert solved {successes}/25 (must be >= 24)"
+            "{name} {variation}: expert solved {successes}/{TRIALS} (must be >= 24)"
         );
     }
+}
+
+#[test]
+fn real_world_experts_also_solve_their_tasks_by_keyframes() {
+    for task in tasks::all()
+        .into_iter()
+        .filter(|t| t.suite() == tasks::Suite::Real)
+    {
+        for variation in 0..task.variations() {
+            let successes = solved(
+                task.as_ref(),
+                variation,
+                &SimConfig::default(),
+                ActionMode::EePose,
+            );
+            assert!(
+                successes >= 24,
+                "{} {}: keyframe expert solved {successes}/{TRIALS}",
+                task.name(),
+                task.variation_name(variation)
+            );
+        }
+    }
+}
+
+#[test]
+fn pick_and_place_is_solved_with_a_physical_grasp() {
+    let task = tasks::find("pick_and_place").unwrap();
+    let physical = SimConfig {
+        grasp: GraspMode::Physical,
+        ..SimConfig::default()
+    };
+    for variation in 0..task.variations() {
+        let successes = solved(task.as_ref(), variation, &physical, ActionMode::EeDelta);
+        assert!(
+            successes >= 20,
+            "pick_and_place {}: physical-grasp expert solved {successes}/{TRIALS} (must be >= 20)",
+            task.variation_name(variation)
+        );
+    }
+}
+
+#[test]
+fn the_expert_refuses_modes_it_cannot_act_in() {
+    let task = tasks::find("wipe_whiteboard").unwrap();
+    let episode = tasks::episode(task.as_ref(), 0, 0).unwrap();
+    let outcome = run_expert_in(
+        task.as_ref(),
+        &episode,
+        SimConfig::default(),
+        ActionMode::JointVelocity,
+    );
+    assert!(!outcome.success);
+    assert!(outcome.error.unwrap().contains("joint_velocity"));
+    // The default mode reports the wiped fraction as progress.
+    let outcome = run_expert(task.as_ref(), &episode, SimConfig::default());
+    assert!(outcome.success, "{outcome:?}");
+    assert!(outcome.progress.unwrap() >= 1.0 - 1e-12);
 }

@@ -21,8 +21,12 @@ pub enum Condition {
     },
     /// RLBench's `NothingGrasped`: the attach grasp holds nothing.
     NothingGrasped,
-    /// RLBench's `GraspedCondition`: the attach grasp holds this body.
+    /// RLBench's `GraspedCondition`: the gripper holds this body.
     Grasped { body: String },
+    /// At least `fraction` of the marks' area is removed (wipe_whiteboard).
+    Removed { marks: String, fraction: f64 },
+    /// The body's centre moves slower than `max_speed` (m/s): it rests, it is not falling through.
+    AtRest { body: String, max_speed: f64 },
 }
 
 impl Condition {
@@ -42,6 +46,23 @@ impl Condition {
             } => world.in_sensor(sensor, body) != *negated,
             Condition::NothingGrasped => world.grasped().is_empty(),
             Condition::Grasped { body } => world.grasped().iter().any(|b| b == body),
+            Condition::Removed { marks, fraction } => world
+                .removed_fraction(marks)
+                .is_some_and(|f| f >= *fraction),
+            Condition::AtRest { body, max_speed } => {
+                world.body_speed(body).is_some_and(|v| v < *max_speed)
+            }
+        }
+    }
+
+    /// How far along a graded condition is (0..=1): the removed fraction of marks over the target
+    /// fraction. `None` for all-or-nothing conditions.
+    pub fn progress(&self, world: &dyn WorldView) -> Option<f64> {
+        match self {
+            Condition::Removed { marks, fraction } => world
+                .removed_fraction(marks)
+                .map(|f| (f / fraction).min(1.0)),
+            _ => None,
         }
     }
 
@@ -67,6 +88,12 @@ impl Condition {
             } => format!("{body} not in {sensor}"),
             Condition::NothingGrasped => "nothing grasped".to_string(),
             Condition::Grasped { body } => format!("{body} grasped"),
+            Condition::Removed { marks, fraction } => {
+                format!("at least {:.0}% of {marks} removed", fraction * 100.0)
+            }
+            Condition::AtRest { body, max_speed } => {
+                format!("{body} at rest (< {max_speed} m/s)")
+            }
         }
     }
 }
@@ -74,4 +101,13 @@ impl Condition {
 /// Whether every condition holds now (false for an empty list: a task must state its success).
 pub fn all_hold(conditions: &[Condition], world: &dyn WorldView) -> bool {
     !conditions.is_empty() && conditions.iter().all(|c| c.holds(world))
+}
+
+/// The task's progress (0..=1) where a condition is graded (the least of them), reported every
+/// step; `None` when success is all or nothing.
+pub fn progress(conditions: &[Condition], world: &dyn WorldView) -> Option<f64> {
+    conditions
+        .iter()
+        .filter_map(|c| c.progress(world))
+        .reduce(f64::min)
 }

@@ -5,10 +5,12 @@
 //! - [`view`]: what a task may ask of the running world;
 //! - [`task`]: the task interface and the episode it builds; [`conditions`]: RLBench's success
 //!   conditions; [`placement`]: RLBench's placement randomisation;
-//! - [`rlbench`]: the RLBench tasks of the MinD paper. A new task is one file there.
+//! - [`rlbench`]: the RLBench tasks of the MinD paper; [`real`]: its real-world Franka tasks. A new
+//!   task is one file in one of them.
 
 pub mod conditions;
 pub mod placement;
+pub mod real;
 pub mod rlbench;
 pub mod scene;
 pub mod task;
@@ -16,7 +18,7 @@ pub mod view;
 
 pub use conditions::Condition;
 pub use scene::*;
-pub use task::{episode, Episode, Keyframe, Task};
+pub use task::{episode, Episode, Keyframe, Suite, Task};
 pub use view::WorldView;
 
 /// Every task, in the paper's order.
@@ -29,6 +31,9 @@ pub fn all() -> Vec<Box<dyn Task>> {
         Box::new(rlbench::phone_on_base::PhoneOnBase),
         Box::new(rlbench::take_umbrella_out_of_umbrella_stand::TakeUmbrellaOutOfUmbrellaStand),
         Box::new(rlbench::close_laptop_lid::CloseLaptopLid),
+        Box::new(real::pick_and_place::PickAndPlace),
+        Box::new(real::unplug_charger::UnplugCharger),
+        Box::new(real::wipe_whiteboard::WipeWhiteboard),
     ]
 }
 

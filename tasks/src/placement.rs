@@ -80,3 +80,18 @@ pub fn pose(position: [f64; 3], quaternion_wxyz: [f64; 4]) -> Isometry3<f64> {
     robots::pose::pose_from_xyz_wxyz([x, y, z, qw, qx, qy, qz])
         .expect("reference poses are finite with unit quaternions")
 }
+
+/// Whether the arm, its base at `base` (world), can follow every keyframe along the straight line the
+/// engine takes, starting from `start` (collisions ignored, as RLBench's check does).
+pub fn follows(keyframes: &[crate::Keyframe], base: [f64; 3], start: [f64; 7]) -> bool {
+    let panda = robots::Panda::shared();
+    let base = Isometry3::translation(base[0], base[1], base[2]);
+    let mut q = start.to_vec();
+    for k in keyframes {
+        match robots::path::linear(&panda.arm, &q, &(base.inverse() * k.pose)) {
+            Some(line) => q = line.last().expect("a path ends somewhere").clone(),
+            None => return false,
+        }
+    }
+    true
+}

@@ -13,6 +13,29 @@ pub struct Scene {
     pub sensors: Vec<Sensor>,
     /// The cameras a policy may observe through.
     pub cameras: Vec<CameraSpec>,
+    /// Marks a wiper body removes (wipe_whiteboard's marker strokes).
+    pub marks: Vec<Marks>,
+}
+
+/// Marks drawn on a surface body as square cells; a cell is removed once the wiper's wiping face
+/// passes over it while the wiper touches the surface, face down. The engine keeps which cells are
+/// gone, reports the removed fraction every step and stops drawing removed cells.
+#[derive(Debug, Clone)]
+pub struct Marks {
+    pub name: String,
+    /// The body the marks are drawn on.
+    pub surface: String,
+    /// The body that removes them.
+    pub wiper: String,
+    /// The wiping face's centre in the wiper's frame; its local z points out of the face.
+    pub face: Isometry3<f64>,
+    /// Half sizes of the rectangular face along its local x and y (m).
+    pub face_half_extents: [f64; 2],
+    /// Cell centres on the surface's top, in the surface body's frame.
+    pub cells: Vec<Point3<f64>>,
+    /// Edge of a square cell (m).
+    pub cell_size: f64,
+    pub color: [f32; 4],
 }
 
 /// What a camera is fixed to.
@@ -215,8 +238,22 @@ pub struct ObjectJoint {
     pub initial_position: f64,
     /// Viscous damping (N*m*s/rad or N*s/m).
     pub damping: f64,
-    /// Dry friction (N*m or N).
+    /// Dry friction (N*m or N); with a `socket`, only while the plug is engaged.
     pub friction: f64,
+    /// A plug in its socket: the joint's friction and a detent act only near the lower limit.
+    pub socket: Option<Socket>,
+}
+
+/// A prismatic plug's fit in its socket: over the first `engaged_travel` from the lower limit (the
+/// prongs' length) the joint's dry friction applies, and over the first `detent_travel` a detent
+/// spring pulls the plug back to the lower limit with up to `detent_force`; farther out the plug
+/// slides freely (gravity drops a released plug back in).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Socket {
+    pub engaged_travel: f64,
+    pub detent_travel: f64,
+    /// Force needed to pull the plug past the detent (N), on top of friction.
+    pub detent_force: f64,
 }
 
 /// A volume that detects bodies overlapping it, like RLBench's proximity sensors.

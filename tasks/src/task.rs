@@ -46,8 +46,41 @@ impl Keyframe {
     }
 }
 
+/// Which benchmark of the paper a task belongs to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Suite {
+    /// The seven RLBench tasks (Table 1): keyframe actions, RLBench's five cameras.
+    Rlbench,
+    /// The three real-world Franka tasks (Table 2, Appendix D): `ee_delta` actions, front and wrist
+    /// cameras.
+    Real,
+}
+
+impl Suite {
+    pub fn name(self) -> &'static str {
+        match self {
+            Suite::Rlbench => "rlbench",
+            Suite::Real => "real",
+        }
+    }
+}
+
 pub trait Task: Send + Sync {
     fn name(&self) -> &'static str;
+    fn suite(&self) -> Suite {
+        Suite::Rlbench
+    }
+    /// The action mode the paper evaluates the task in.
+    fn default_action_mode(&self) -> ActionMode {
+        match self.suite() {
+            Suite::Rlbench => ActionMode::EePose,
+            Suite::Real => ActionMode::EeDelta,
+        }
+    }
+    /// Names of the variations, for the command line and the results.
+    fn variation_name(&self, variation: usize) -> String {
+        format!("{variation}")
+    }
     /// RLBench's variation count.
     fn variations(&self) -> usize {
         1

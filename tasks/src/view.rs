@@ -16,7 +16,8 @@ pub trait WorldView {
     fn arm_joints(&self) -> [f64; 7];
     /// Distance between the finger pads (m): 0 closed, 0.08 fully open.
     fn gripper_opening(&self) -> f64;
-    /// Bodies currently held by the `attach` grasp.
+    /// Bodies held: welded by the `attach` grasp, or, in the `physical` grasp mode, graspable
+    /// bodies touched by both fingers.
     fn grasped(&self) -> Vec<String>;
     /// An object joint's position (rad or m).
     fn joint_position(&self, joint: &str) -> Option<f64>;
@@ -25,4 +26,8 @@ pub trait WorldView {
     fn in_contact(&self, a: &str, b: &str) -> bool;
     /// Whether any part of `body` is inside the sensor's volume.
     fn in_sensor(&self, sensor: &str, body: &str) -> bool;
+    /// Linear speed of a body's centre of mass (m/s).
+    fn body_speed(&self, body: &str) -> Option<f64>;
+    /// Fraction (0..=1) of a [`crate::Marks`] set's area removed so far.
+    fn removed_fraction(&self, marks: &str) -> Option<f64>;
 }

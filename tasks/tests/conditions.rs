@@ -12,6 +12,8 @@ struct HandSet {
     joints: HashMap<String, f64>,
     detected: Vec<(String, String)>,
     grasped: Vec<String>,
+    speeds: HashMap<String, f64>,
+    removed: HashMap<String, f64>,
 }
 
 impl WorldView for HandSet {
@@ -47,6 +49,12 @@ impl WorldView for HandSet {
     }
     fn in_sensor(&self, sensor: &str, body: &str) -> bool {
         self.detected.iter().any(|(s, b)| s == sensor && b == body)
+    }
+    fn body_speed(&self, body: &str) -> Option<f64> {
+        self.speeds.get(body).copied()
+    }
+    fn removed_fraction(&self, marks: &str) -> Option<f64> {
+        self.removed.get(marks).copied()
     }
 }
 
@@ -165,7 +173,10 @@ fn detected_nothing_grasped_and_grasped_conditions() {
 
 #[test]
 fn placements_differ_per_seed_stay_in_bounds_and_repeat_per_seed() {
-    for task in tasks::all() {
+    for task in tasks::all()
+        .into_iter()
+        .filter(|t| t.suite() == tasks::Suite::Rlbench)
+    {
         let root = |seed| {
             let episode = tasks::episode(task.as_ref(), 0, seed).unwrap();
             episode.frame
@@ -261,4 +272,154 @@ fn sensor_tasks_need_their_objects_in_place() {
     let mut five = four.clone();
     five.push(("success", "dirt4"));
     assert!(all_hold(&sweep, &detect(&five, &["broom"])));
+}
+
+fn success_of_variation(task: &str, variation: usize) -> Vec<Condition> {
+    let task = tasks::find(task).unwrap();
+    tasks::episode(task.as_ref(), variation, 0).unwrap().success
+}
+
+#[test]
+fn pick_and_place_needs_the_named_object_inside_at_rest_and_released() {
+    let state = |sensor: &str, body: &str, speed: f64, grasped: bool| HandSet {
+        detected: vec![(sensor.to_string(), body.to_string())],
+        speeds: HashMap::from([(body.to_string(), speed)]),
+        grasped: if grasped { vec![body.to_string()] } else { Vec::new() },
+        ..HandSet::default()
+    };
+    let cube = success_of_variation("pick_and_place", 0);
+    assert!(all_hold(&cube, &state("bowl_inside", "cube", 0.0, false)));
+    assert!(
+        !all_hold(&cube, &state("bowl_inside", "cube", 0.0, true)),
+        "still held"
+    );
+    assert!(
+        !all_hold(&cube, &state("bowl_inside", "cube", 0.3, false)),
+        "still moving: falling through or bouncing"
+    );
+    assert!(
+        !all_hold(&cube, &state("basket_inside", "cube", 0.0, false)),
+        "the wrong container"
+    );
+    assert!(
+        !all_hold(&cube, &state("bowl_inside", "croissant", 0.0, false)),
+        "the wrong object"
+    );
+    let croissant = success_of_variation("pick_and_place", 1);
+    assert!(all_hold(
+        &croissant,
+        &state("basket_inside", "croissant", 0.01, false)
+    ));
+    assert!(!all_hold(
+        &croissant,
+        &state("bowl_inside", "croissant", 0.0, false)
+    ));
+    assert!(!all_hold(&croissant, &HandSet::default()));
+}
+
+#[test]
+fn unplug_charger_needs_4cm_out_and_the_charger_held() {
+    let success = success_of("unplug_charger");
+    for (q, held, want) in [
+        (0.0, true, false),
+        (0.039, true, false),
+        (0.041, true, true),
+        (0.12, true, true),
+        (0.12, false, false),
+    ] {
+        let mut state = with_joint("charger_joint", q);
+        if held {
+            state.grasped.push("charger".into());
+        }
+        assert_eq!(
+            all_hold(&success, &state),
+            want,
+            "charger {q} m out, held {held}"
+        );
+    }
+}
+
+#[test]
+fn wipe_whiteboard_needs_90_percent_removed_and_reports_progress() {
+    let success = success_of("wipe_whiteboard");
+    let removed = |f: f64| HandSet {
+        removed: HashMap::from([("red_marks".to_string(), f)]),
+        ..HandSet::default()
+    };
+    for (f, want) in [(0.0, false), (0.5, false), (0.899, false), (0.9, true), (1.0, true)] {
+        assert_eq!(all_hold(&success, &removed(f)), want, "{f} removed");
+    }
+    let progress = tasks::conditions::progress(&success, &removed(0.45)).unwrap();
+    assert!((progress - 0.5).abs() < 1e-12, "{progress}");
+    assert_eq!(tasks::conditions::progress(&success, &removed(1.0)), Some(1.0));
+    assert_eq!(
+        tasks::conditions::progress(&success_of("unplug_charger"), &removed(1.0)),
+        None,
+        "all-or-nothing tasks have no graded progress"
+    );
+}
+
+#[test]
+fn real_world_layouts_vary_by_seed_stay_on_the_table_and_repeat() {
+    for task in tasks::all()
+        .into_iter()
+        .filter(|t| t.suite() == tasks::Suite::Real)
+    {
+        assert_eq!(task.default_action_mode(), policy::ActionMode::EeDelta);
+        for variation in 0..task.variations() {
+            let layout = |seed| {
+                let episode = tasks::episode(task.as_ref(), variation, seed).unwrap();
+                let names: Vec<String> = episode
+                    .scene
+                    .cameras
+                    .iter()
+                    .map(|c| c.name.clone())
+                    .collect();
+                assert_eq!(names, ["front", "wrist"], "{}", task.name());
+                episode
+                    .scene
+                    .bodies
+                    .iter()
+                    .filter(|b| b.name != "table")
+                    .map(|b| b.pose)
+                    .collect::<Vec<_>>()
+            };
+            let layouts: Vec<_> = (0..25).map(layout).collect();
+            for (i, a) in layouts.iter().enumerate() {
+                for pose in a {
+                    let t = pose.translation.vector;
+                    assert!(
+                        (-0.05..0.55).contains(&t.x) && t.y.abs() < 0.4,
+                        "{} seed {i}: a body at {t:?}",
+                        task.name()
+                    );
+                }
+                for b in &layouts[i + 1..] {
+                    assert_ne!(a, b, "{}: two seeds gave one layout", task.name());
+                }
+            }
+            assert_eq!(layouts[5], layout(5), "{}: not repeatable", task.name());
+        }
+        assert!(tasks::episode(task.as_ref(), task.variations(), 0).is_err());
+    }
+}
+
+#[test]
+fn pick_and_place_objects_never_overlap() {
+    let task = tasks::find("pick_and_place").unwrap();
+    for seed in 0..200 {
+        let episode = tasks::episode(task.as_ref(), (seed % 2) as usize, seed).unwrap();
+        let bodies: Vec<_> = episode
+            .scene
+            .bodies
+            .iter()
+            .filter(|b| b.name != "table")
+            .collect();
+        for (i, a) in bodies.iter().enumerate() {
+            for b in &bodies[i + 1..] {
+                let d = (a.pose.translation.vector - b.pose.translation.vector).xy().norm();
+                assert!(d > 0.09, "seed {seed}: {} and {} {d:.3} m apart", a.name, b.name);
+            }
+        }
+    }
 }

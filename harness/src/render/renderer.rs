@@ -79,7 +79,9 @@ pub struct Renderer {
     pipelines: Pipelines,
     vertex_buffer: Option<wgpu::Buffer>,
     vertex_count: u32,
-    body_slots: Vec<RigidBodyHandle>,
+    /// What each body slot's transform follows: a rigid body, or a mark cell drawn on one (its
+    /// transform collapses to nothing once the cell is removed).
+    body_slots: Vec<(RigidBodyHandle, Option<(usize, usize)>)>,
     labels: Vec<(u32, String)>,
     light_view_proj: Matrix4<f64>,
     targets: HashMap<usize, Targets>,
@@ -120,21 +122,22 @@ impl Renderer {
 
     /// Uploads the geometry of `world` (once per episode: shapes do not change within one).
     pub fn load(&mut self, world: &World) -> Result<(), RenderError> {
-        let mut slots: Vec<RigidBodyHandle> = Vec::new();
+        let mut slots: Vec<(RigidBodyHandle, Option<(usize, usize)>)> = Vec::new();
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut labels: Vec<(u32, String)> = Vec::new();
         let parts = world.render_parts();
         for part in &parts {
-            let slot = match slots.iter().position(|h| *h == part.body) {
+            let key = (part.body, part.mark);
+            let slot = match slots.iter().position(|s| *s == key) {
                 Some(slot) => slot,
                 None => {
-                    slots.push(part.body);
+                    slots.push(key);
                     slots.len() - 1
                 }
             };
             if slots.len() > MAX_BODIES {
                 return Err(RenderError::Input(format!(
-                    "the scene has more than {MAX_BODIES} bodies to render"
+                    "the scene has more than {MAX_BODIES} bodies and mark cells to render"
                 )));
             }
             if !labels.iter().any(|(id, _)| *id == part.segment) {
@@ -435,11 +438,14 @@ impl Renderer {
 
     fn upload_bodies(&self, world: &World) {
         let mut bytes = Vec::with_capacity(self.body_slots.len() * 64);
-        for handle in &self.body_slots {
-            push_matrix(
-                &mut bytes,
-                &pose_from_rapier(world.physics.bodies[*handle].position()).to_homogeneous(),
-            );
+        for (handle, mark) in &self.body_slots {
+            let hidden = mark.is_some_and(|(set, cell)| !world.mark_visible(set, cell));
+            let transform = if hidden {
+                Matrix4::zeros()
+            } else {
+                pose_from_rapier(world.physics.bodies[*handle].position()).to_homogeneous()
+            };
+            push_matrix(&mut bytes, &transform);
         }
         self.gpu
             .queue

@@ -6,6 +6,7 @@
 //! - [`control`]: joint and finger targets moved smoothly at the physics rate;
 //! - [`actions`]: the five action modes and the sanitising rule;
 //! - [`grasp`]: RLBench's attach grasp;
+//! - `marks` and `sockets`: wipeable marks and plugs in sockets, updated every physics step;
 //! - [`config`]: rates, solver, contacts, gains.
 
 pub mod actions;
@@ -14,9 +15,11 @@ pub mod config;
 pub mod control;
 pub mod convert;
 pub mod grasp;
+mod marks;
 mod queries;
 pub mod robot;
 pub mod scenes;
+mod sockets;
 pub mod world;
 
 pub use actions::StepReport;

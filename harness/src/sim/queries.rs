@@ -3,8 +3,12 @@
 use nalgebra::Isometry3;
 use tasks::WorldView;
 
+use super::config::GraspMode;
 use super::convert::pose_from_rapier;
 use super::world::World;
+
+const LEFT_FINGER: &str = "panda_leftfinger";
+const RIGHT_FINGER: &str = "panda_rightfinger";
 
 impl WorldView for World {
     fn time(&self) -> f64 {
@@ -37,10 +41,23 @@ impl WorldView for World {
     }
 
     fn grasped(&self) -> Vec<String> {
-        self.attached
-            .iter()
-            .map(|(i, _)| self.bodies[*i].name.clone())
-            .collect()
+        match self.config.grasp {
+            GraspMode::Attach => self
+                .attached
+                .iter()
+                .map(|(i, _)| self.bodies[*i].name.clone())
+                .collect(),
+            // Held by friction: touched by both fingers.
+            GraspMode::Physical => self
+                .bodies
+                .iter()
+                .filter(|b| b.graspable)
+                .filter(|b| {
+                    self.in_contact(&b.name, LEFT_FINGER) && self.in_contact(&b.name, RIGHT_FINGER)
+                })
+                .map(|b| b.name.clone())
+                .collect(),
+        }
     }
 
     fn joint_position(&self, joint: &str) -> Option<f64> {
@@ -65,6 +82,15 @@ impl WorldView for World {
                     .is_some_and(|pair| pair.has_any_active_contact())
             })
         })
+    }
+
+    fn body_speed(&self, body: &str) -> Option<f64> {
+        self.body(body)
+            .map(|b| self.physics.bodies[b.handle].linvel().length() as f64)
+    }
+
+    fn removed_fraction(&self, marks: &str) -> Option<f64> {
+        self.marks_removed(marks)
     }
 
     fn in_sensor(&self, sensor: &str, body: &str) -> bool {

@@ -56,6 +56,7 @@ pub fn anchor_scene() -> Scene {
             ),
             wrist_camera(),
         ],
+        marks: Vec::new(),
     }
 }
 
@@ -84,5 +85,6 @@ pub fn robot_on_table(arm_joints: [f64; 7]) -> Scene {
             ),
             wrist_camera(),
         ],
+        marks: Vec::new(),
     }
 }

@@ -69,6 +69,8 @@ pub struct World {
     pub rejected_actions: u64,
     /// The scene's cameras.
     pub cameras: Vec<tasks::CameraSpec>,
+    pub(crate) marks: Vec<super::marks::MarksState>,
+    pub(crate) sockets: Vec<super::sockets::SocketState>,
 }
 
 /// One shape to draw: its body, its pose in the body frame, colour and segmentation id.
@@ -80,6 +82,28 @@ pub struct RenderPart {
     pub color: [f32; 4],
     pub segment: u32,
     pub label: String,
+    /// A mark cell (set, cell), drawn only while it is not removed.
+    pub mark: Option<(usize, usize)>,
+}
+
+/// How far drawn marks stand off their surface (m): enough to win the depth test, too thin to see.
+const MARK_THICKNESS: f32 = 0.0008;
+
+fn validate_socket(joint: &tasks::ObjectJoint, socket: &tasks::Socket) -> Result<(), SimError> {
+    let invalid = |m: String| SimError::InvalidScene(format!("joint '{}': {m}", joint.name));
+    if joint.kind != ObjectJointKind::Prismatic {
+        return Err(invalid("only a prismatic joint can be a plug in a socket".into()));
+    }
+    for (what, v) in [
+        ("engaged travel", socket.engaged_travel),
+        ("detent travel", socket.detent_travel),
+        ("detent force", socket.detent_force),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(invalid(format!("socket {what} must be > 0, got {v}")));
+        }
+    }
+    Ok(())
 }
 
 /// Segmentation ids: robot link `i` is `1 + i`; scene body `j` is `SCENE_SEGMENT_BASE + j`.
@@ -126,6 +150,7 @@ impl World {
         }
 
         let mut joints = Vec::new();
+        let mut sockets = Vec::new();
         for joint in &scene.joints {
             let find = |name: &str| {
                 body_index
@@ -195,6 +220,15 @@ impl World {
             mb.apply_displacements(&displacement);
             mb.forward_kinematics(&physics.bodies, true);
             mb.update_rigid_bodies(&mut physics.bodies, false);
+            if let Some(socket) = joint.socket {
+                validate_socket(joint, &socket)?;
+                sockets.push(super::sockets::SocketState {
+                    joint: joints.len(),
+                    seat: joint.limits[0],
+                    friction: joint.friction,
+                    socket,
+                });
+            }
             joints.push(SceneJoint {
                 name: joint.name.clone(),
                 handle,
@@ -237,6 +271,9 @@ impl World {
             });
         }
 
+        let marks = World::build_marks(&scene.marks, |name| {
+            body_index.get(name).map(|&i| bodies[i].handle)
+        })?;
         let controller = Controller::new(&scene.robot, &config, &robot);
         let mut world = World {
             config,
@@ -251,6 +288,8 @@ impl World {
             physics_steps: 0,
             rejected_actions: 0,
             cameras: scene.cameras.clone(),
+            marks,
+            sockets,
         };
         world.controller.apply(
             &world.robot,
@@ -258,6 +297,22 @@ impl World {
             &world.config,
         );
         Ok(world)
+    }
+
+    /// A constant force (N, world frame) on a scene body's centre of mass from now on, replacing any
+    /// earlier one: a hand pulling on an object in tests and perturbation studies. False if there is
+    /// no such dynamic body.
+    pub fn set_external_force(&mut self, body: &str, force: nalgebra::Vector3<f64>) -> bool {
+        let Some(handle) = self.body(body).map(|b| b.handle) else {
+            return false;
+        };
+        let rb = &mut self.physics.bodies[handle];
+        if !rb.is_dynamic() {
+            return false;
+        }
+        rb.reset_forces(true);
+        rb.add_force(vec_to_rapier(&force), true);
+        true
     }
 
     /// Simulated seconds since the world was built.
@@ -277,8 +332,10 @@ impl World {
             &mut self.physics.multibody_joints,
             &self.config,
         );
+        self.update_sockets();
         self.physics.step();
         self.physics_steps += 1;
+        self.update_marks();
         self.check_health()
     }
 
@@ -432,6 +489,7 @@ impl World {
                             .map_or([0.7, 0.7, 0.7, 1.0], |c| c.map(|v| v as f32)),
                         segment: 1 + link_id as u32,
                         label: link.name.clone(),
+                        mark: None,
                     }),
                     Err(e) => tracing::warn!("link '{}' visual not rendered: {e}", link.name),
                 }
@@ -451,6 +509,32 @@ impl World {
                     color: body.color,
                     segment: SCENE_SEGMENT_BASE + j as u32,
                     label: body.name.clone(),
+                    mark: None,
+                });
+            }
+        }
+        // Mark cells: thin squares just above the surface, labelled with the surface they are on.
+        for (k, marks) in self.marks.iter().enumerate() {
+            let half = (marks.cell_size / 2.0) as f32;
+            let shape = SharedShape::cuboid(half, half, MARK_THICKNESS / 2.0);
+            let segment = self
+                .bodies
+                .iter()
+                .position(|b| b.handle == marks.surface)
+                .map_or(0, |j| SCENE_SEGMENT_BASE + j as u32);
+            for (i, cell) in marks.cells.iter().enumerate() {
+                parts.push(RenderPart {
+                    body: marks.surface,
+                    shape: shape.clone(),
+                    local: Isometry3::translation(
+                        cell.x,
+                        cell.y,
+                        cell.z + MARK_THICKNESS as f64 / 2.0,
+                    ),
+                    color: marks.color,
+                    segment,
+                    label: marks.name.clone(),
+                    mark: Some((k, i)),
                 });
             }
         }

@@ -105,6 +105,7 @@ impl Task for CloseBox {
             initial_position: OPEN,
             damping: 0.0,
             friction: 0.0,
+            socket: None,
         };
         Episode {
             frame: frame.pose,

@@ -102,6 +102,7 @@ impl Task for CloseLaptopLid {
             initial_position: 0.0,
             damping: 0.0,
             friction: 0.0,
+            socket: None,
         };
         Episode {
             frame: frame.pose,

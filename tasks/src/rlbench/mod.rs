@@ -11,6 +11,7 @@ pub mod toilet_seat_down;
 
 use nalgebra::{Isometry3, Vector3};
 
+
 use crate::placement::{TaskFrame, TABLE_TOP};
 use crate::scene::{
     rlbench_cameras, Body, BodyKind, CameraSpec, ObjectJoint, RobotPlacement, Scene, Sensor,
@@ -50,6 +51,7 @@ pub fn scene(bodies: Vec<Body>, joints: Vec<ObjectJoint>, sensors: Vec<Sensor>) 
         joints,
         sensors,
         cameras,
+        marks: Vec::new(),
     }
 }
 
@@ -62,17 +64,8 @@ pub fn place_reachable(
     mut sample: impl FnMut(&mut robots::random::ChaCha8Rng) -> (TaskFrame, Vec<crate::Keyframe>),
 ) -> (TaskFrame, Vec<crate::Keyframe>) {
     const MAX_RESET_ATTEMPTS: usize = 40;
-    let panda = robots::Panda::shared();
-    let base = Isometry3::translation(ROBOT_BASE[0], ROBOT_BASE[1], ROBOT_BASE[2]);
     let feasible = |keyframes: &[crate::Keyframe]| {
-        let mut q = robots::panda::RLBENCH_START.to_vec();
-        for k in keyframes {
-            match robots::path::linear(&panda.arm, &q, &(base.inverse() * k.pose)) {
-                Some(line) => q = line.last().expect("a path ends somewhere").clone(),
-                None => return false,
-            }
-        }
-        true
+        crate::placement::follows(keyframes, ROBOT_BASE, robots::panda::RLBENCH_START)
     };
     let mut last = sample(rng);
     for _ in 1..MAX_RESET_ATTEMPTS {

@@ -112,6 +112,7 @@ impl Task for ToiletSeatDown {
             initial_position: UP,
             damping: 0.0,
             friction: 0.0,
+            socket: None,
         };
         Episode {
             frame: frame.pose,
