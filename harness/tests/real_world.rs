@@ -33,7 +33,11 @@ fn the_charger_stays_plugged_until_pulled_past_friction_and_detent_then_drops_ba
 
     assert!(world.set_external_force("charger", up(3.0)));
     run_for(&mut world, 1.0);
-    assert!(out(&world) < 1e-3, "3 N is less than weight and friction: {}", out(&world));
+    assert!(
+        out(&world) < 1e-3,
+        "3 N is less than weight and friction: {}",
+        out(&world)
+    );
 
     // More than weight and friction, less than that plus the detent: held in the detent.
     world.set_external_force("charger", up(8.0));
@@ -55,7 +59,11 @@ fn the_charger_stays_plugged_until_pulled_past_friction_and_detent_then_drops_ba
     // Let go: past the prongs nothing holds it, so it falls back into its socket.
     world.set_external_force("charger", up(0.0));
     run_for(&mut world, 2.0);
-    assert!(out(&world) < 0.002, "released, it drops back: {}", out(&world));
+    assert!(
+        out(&world) < 0.002,
+        "released, it drops back: {}",
+        out(&world)
+    );
 }
 
 /// A 30 x 30 cm board on the table with a 1 cm grid of marks over it, and an eraser.
@@ -107,8 +115,11 @@ const CELLS_UNDER_FACE: f64 = 12.0 * 5.0 / 625.0;
 #[test]
 fn a_resting_eraser_removes_exactly_the_cells_under_its_face() {
     let pose = Isometry3::translation(0.5025, 0.0025, 0.0101);
-    let mut world = World::new(&board_and_eraser(pose, BodyKind::Dynamic), SimConfig::default())
-        .unwrap();
+    let mut world = World::new(
+        &board_and_eraser(pose, BodyKind::Dynamic),
+        SimConfig::default(),
+    )
+    .unwrap();
     run_for(&mut world, 0.5);
     let removed = world.removed_fraction("marks").unwrap();
     assert!(
@@ -124,8 +135,11 @@ fn an_eraser_upside_down_or_hovering_removes_nothing() {
         Vector3::new(0.5, 0.0, 0.0101 + 0.035),
         Vector3::x() * std::f64::consts::PI,
     );
-    let mut world =
-        World::new(&board_and_eraser(flipped, BodyKind::Dynamic), SimConfig::default()).unwrap();
+    let mut world = World::new(
+        &board_and_eraser(flipped, BodyKind::Dynamic),
+        SimConfig::default(),
+    )
+    .unwrap();
     run_for(&mut world, 0.5);
     assert_eq!(world.removed_fraction("marks"), Some(0.0), "face up");
 
@@ -143,8 +157,11 @@ fn an_eraser_upside_down_or_hovering_removes_nothing() {
 #[test]
 fn a_pushed_eraser_wipes_the_band_it_slides_over() {
     let pose = Isometry3::translation(0.44, 0.0025, 0.0101);
-    let mut world = World::new(&board_and_eraser(pose, BodyKind::Dynamic), SimConfig::default())
-        .unwrap();
+    let mut world = World::new(
+        &board_and_eraser(pose, BodyKind::Dynamic),
+        SimConfig::default(),
+    )
+    .unwrap();
     run_for(&mut world, 0.3);
     let before = world.removed_fraction("marks").unwrap();
     // Friction 0.4 x 0.49 N; 0.5 N slides it along +x.
@@ -155,7 +172,13 @@ fn a_pushed_eraser_wipes_the_band_it_slides_over() {
     let travelled = world.body_pose("eraser").unwrap().translation.x - 0.44;
     let after = world.removed_fraction("marks").unwrap();
     assert!(travelled > 0.03, "the eraser slid {travelled} m");
-    assert!(after > before, "sliding removed nothing more: {before} -> {after}");
+    assert!(
+        after > before,
+        "sliding removed nothing more: {before} -> {after}"
+    );
     // Only the 5 cm band: at most 5 of the 25 rows of cells, however far it slid.
-    assert!(after <= 5.0 / 25.0 + 1e-9, "removed {after} beyond its band");
+    assert!(
+        after <= 5.0 / 25.0 + 1e-9,
+        "removed {after} beyond its band"
+    );
 }

@@ -9,12 +9,7 @@ use policy::ActionMode;
 const TRIALS: u64 = 25;
 
 /// Successes of the expert over the seeds, printing the failures.
-fn solved(
-    task: &dyn tasks::Task,
-    variation: usize,
-    config: &SimConfig,
-    mode: ActionMode,
-) -> usize {
+fn solved(task: &dyn tasks::Task, variation: usize, config: &SimConfig, mode: ActionMode) -> usize {
     let mut failures = Vec::new();
     for seed in 0..TRIALS {
         let episode = tasks::episode(task, variation, seed).unwrap();

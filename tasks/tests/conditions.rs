@@ -284,7 +284,11 @@ fn pick_and_place_needs_the_named_object_inside_at_rest_and_released() {
     let state = |sensor: &str, body: &str, speed: f64, grasped: bool| HandSet {
         detected: vec![(sensor.to_string(), body.to_string())],
         speeds: HashMap::from([(body.to_string(), speed)]),
-        grasped: if grasped { vec![body.to_string()] } else { Vec::new() },
+        grasped: if grasped {
+            vec![body.to_string()]
+        } else {
+            Vec::new()
+        },
         ..HandSet::default()
     };
     let cube = success_of_variation("pick_and_place", 0);
@@ -346,12 +350,21 @@ fn wipe_whiteboard_needs_90_percent_removed_and_reports_progress() {
         removed: HashMap::from([("red_marks".to_string(), f)]),
         ..HandSet::default()
     };
-    for (f, want) in [(0.0, false), (0.5, false), (0.899, false), (0.9, true), (1.0, true)] {
+    for (f, want) in [
+        (0.0, false),
+        (0.5, false),
+        (0.899, false),
+        (0.9, true),
+        (1.0, true),
+    ] {
         assert_eq!(all_hold(&success, &removed(f)), want, "{f} removed");
     }
     let progress = tasks::conditions::progress(&success, &removed(0.45)).unwrap();
     assert!((progress - 0.5).abs() < 1e-12, "{progress}");
-    assert_eq!(tasks::conditions::progress(&success, &removed(1.0)), Some(1.0));
+    assert_eq!(
+        tasks::conditions::progress(&success, &removed(1.0)),
+        Some(1.0)
+    );
     assert_eq!(
         tasks::conditions::progress(&success_of("unplug_charger"), &removed(1.0)),
         None,
@@ -417,8 +430,15 @@ fn pick_and_place_objects_never_overlap() {
             .collect();
         for (i, a) in bodies.iter().enumerate() {
             for b in &bodies[i + 1..] {
-                let d = (a.pose.translation.vector - b.pose.translation.vector).xy().norm();
-                assert!(d > 0.09, "seed {seed}: {} and {} {d:.3} m apart", a.name, b.name);
+                let d = (a.pose.translation.vector - b.pose.translation.vector)
+                    .xy()
+                    .norm();
+                assert!(
+                    d > 0.09,
+                    "seed {seed}: {} and {} {d:.3} m apart",
+                    a.name,
+                    b.name
+                );
             }
         }
     }

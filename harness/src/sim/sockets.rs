@@ -40,14 +40,18 @@ impl World {
             } else {
                 (0.0, 0.0)
             };
-            link.joint.data.set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
+            link.joint
+                .data
+                .set_motor_model(JointAxis::LinX, MotorModel::ForceBased);
             link.joint.data.set_motor_position(
                 JointAxis::LinX,
                 s.seat as f32,
                 stiffness,
                 if stiffness > 0.0 { DETENT_DAMPING } else { 0.0 },
             );
-            link.joint.data.set_motor_max_force(JointAxis::LinX, max_force);
+            link.joint
+                .data
+                .set_motor_max_force(JointAxis::LinX, max_force);
             mb.frictions_mut()[assembly] = if out < detent.engaged_travel {
                 s.friction as f32
             } else {

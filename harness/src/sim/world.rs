@@ -92,7 +92,9 @@ const MARK_THICKNESS: f32 = 0.0008;
 fn validate_socket(joint: &tasks::ObjectJoint, socket: &tasks::Socket) -> Result<(), SimError> {
     let invalid = |m: String| SimError::InvalidScene(format!("joint '{}': {m}", joint.name));
     if joint.kind != ObjectJointKind::Prismatic {
-        return Err(invalid("only a prismatic joint can be a plug in a socket".into()));
+        return Err(invalid(
+            "only a prismatic joint can be a plug in a socket".into(),
+        ));
     }
     for (what, v) in [
         ("engaged travel", socket.engaged_travel),

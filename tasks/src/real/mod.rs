@@ -14,9 +14,7 @@ use robots::random::{uniform, ChaCha8Rng};
 
 use crate::placement::TABLE_TOP;
 use crate::rlbench::{table, ROBOT_BASE};
-use crate::scene::{
-    Body, CameraSpec, Marks, ObjectJoint, RobotPlacement, Scene, Sensor,
-};
+use crate::scene::{Body, CameraSpec, Marks, ObjectJoint, RobotPlacement, Scene, Sensor};
 use crate::Keyframe;
 
 /// The part of the table objects are scattered over (world x, y): in front of the robot, inside
@@ -139,4 +137,3 @@ pub fn place_reachable<T>(
     }
     last.expect("a layout in 40 draws: the tabletop region holds the task's objects")
 }
-

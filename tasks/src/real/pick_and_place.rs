@@ -124,20 +124,22 @@ impl Task for PickAndPlace {
             "cube",
             BodyKind::Dynamic,
             at(CUBE),
-            vec![Shape::cuboid(
-                [CUBE_EDGE; 3],
-                [0.0, 0.0, CUBE_EDGE / 2.0],
-            )],
+            vec![Shape::cuboid([CUBE_EDGE; 3], [0.0, 0.0, CUBE_EDGE / 2.0])],
         )
         .with_mass(0.09)
         .with_friction(0.7)
         .with_color([0.80, 0.12, 0.10, 1.0])
         .graspable();
-        let croissant = Body::compound("croissant", BodyKind::Dynamic, at(CROISSANT), croissant_shapes())
-            .with_mass(0.06)
-            .with_friction(0.8)
-            .with_color([0.85, 0.60, 0.25, 1.0])
-            .graspable();
+        let croissant = Body::compound(
+            "croissant",
+            BodyKind::Dynamic,
+            at(CROISSANT),
+            croissant_shapes(),
+        )
+        .with_mass(0.06)
+        .with_friction(0.8)
+        .with_color([0.85, 0.60, 0.25, 1.0])
+        .graspable();
         let can = Body::compound(
             "can",
             BodyKind::Dynamic,

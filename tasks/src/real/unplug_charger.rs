@@ -87,8 +87,14 @@ impl Task for UnplugCharger {
             vec![
                 Shape::cuboid([bx, by, bz], [0.0, 0.0, bz / 2.0]),
                 // The prongs inside the socket (the strip and the charger do not collide).
-                Shape::cuboid([0.004, 0.012, PRONG_LENGTH], [0.0, -0.006, -PRONG_LENGTH / 2.0]),
-                Shape::cuboid([0.004, 0.012, PRONG_LENGTH], [0.0, 0.006, -PRONG_LENGTH / 2.0]),
+                Shape::cuboid(
+                    [0.004, 0.012, PRONG_LENGTH],
+                    [0.0, -0.006, -PRONG_LENGTH / 2.0],
+                ),
+                Shape::cuboid(
+                    [0.004, 0.012, PRONG_LENGTH],
+                    [0.0, 0.006, -PRONG_LENGTH / 2.0],
+                ),
             ],
         )
         .with_mass(0.12)
@@ -134,7 +140,10 @@ impl Task for UnplugCharger {
 /// Above the charger turned to the strip, down, close, pull straight up.
 fn plan(strip: &Isometry3<f64>, socket: f64, strip_yaw: f64) -> Vec<Keyframe> {
     // Fingers close along the strip's x (the brick's width): the TCP's y axis along the strip's x.
-    let yaw = nearest_yaw(strip_yaw + std::f64::consts::FRAC_PI_2, std::f64::consts::PI);
+    let yaw = nearest_yaw(
+        strip_yaw + std::f64::consts::FRAC_PI_2,
+        std::f64::consts::PI,
+    );
     let top = STRIP_SIZE[2];
     let at = |h: f64| {
         let p = strip * nalgebra::Point3::new(0.0, socket, top + h);

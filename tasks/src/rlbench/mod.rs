@@ -11,7 +11,6 @@ pub mod toilet_seat_down;
 
 use nalgebra::{Isometry3, Vector3};
 
-
 use crate::placement::{TaskFrame, TABLE_TOP};
 use crate::scene::{
     rlbench_cameras, Body, BodyKind, CameraSpec, ObjectJoint, RobotPlacement, Scene, Sensor,
