@@ -15,10 +15,20 @@ pub struct ListArgs {
 #[derive(Serialize)]
 struct TaskListing {
     name: &'static str,
-    variations: usize,
+    /// `rlbench` or `real`.
+    suite: &'static str,
+    default_action_mode: &'static str,
+    cameras: Vec<String>,
+    variations: Vec<VariationListing>,
+    step_limits: Vec<(&'static str, usize)>,
+}
+
+#[derive(Serialize)]
+struct VariationListing {
+    index: usize,
+    name: String,
     instructions: Vec<&'static str>,
     success: Vec<String>,
-    step_limits: Vec<(&'static str, usize)>,
 }
 
 /// A task by name, or an error that lists the known ones.
@@ -36,12 +46,25 @@ pub fn list(args: ListArgs) -> Result<(), Failure> {
     let listings: Vec<TaskListing> = tasks::all()
         .iter()
         .map(|task| {
-            let episode = tasks::episode(task.as_ref(), 0, 0).expect("variation 0 exists");
+            let episode = |v| tasks::episode(task.as_ref(), v, 0).expect("the variation exists");
             TaskListing {
                 name: task.name(),
-                variations: task.variations(),
-                instructions: task.instructions(0).to_vec(),
-                success: episode.success.iter().map(|c| c.describe()).collect(),
+                suite: task.suite().name(),
+                default_action_mode: task.default_action_mode().name(),
+                cameras: episode(0)
+                    .scene
+                    .cameras
+                    .iter()
+                    .map(|c| c.name.clone())
+                    .collect(),
+                variations: (0..task.variations())
+                    .map(|v| VariationListing {
+                        index: v,
+                        name: task.variation_name(v),
+                        instructions: task.instructions(v).to_vec(),
+                        success: episode(v).success.iter().map(|c| c.describe()).collect(),
+                    })
+                    .collect(),
                 step_limits: ActionMode::ALL
                     .iter()
                     .map(|m| (m.name(), task.step_limit(*m)))
@@ -58,26 +81,34 @@ pub fn list(args: ListArgs) -> Result<(), Failure> {
     }
     for t in &listings {
         println!(
-            "{} ({} variation{})",
+            "{} ({}; default actions {}; cameras {})",
             t.name,
-            t.variations,
-            if t.variations == 1 { "" } else { "s" }
+            t.suite,
+            t.default_action_mode,
+            t.cameras.join(", ")
         );
-        println!("  success: {}", t.success.join(" and "));
         let limits: Vec<String> = t
             .step_limits
             .iter()
             .map(|(m, n)| format!("{m} {n}"))
             .collect();
         println!("  step limits: {}", limits.join(", "));
-        println!(
-            "  instructions: {}",
-            t.instructions
-                .iter()
-                .map(|i| format!("\"{i}\""))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        for v in &t.variations {
+            let label = if t.variations.len() == 1 {
+                String::new()
+            } else {
+                format!("variation {} ({}) ", v.index, v.name)
+            };
+            println!("  {label}success: {}", v.success.join(" and "));
+            println!(
+                "  {label}instructions: {}",
+                v.instructions
+                    .iter()
+                    .map(|i| format!("\"{i}\""))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
     }
     Ok(())
 }

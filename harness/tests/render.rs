@@ -437,3 +437,82 @@ fn shadows_and_msaa_change_the_image_but_not_depth_or_segmentation() {
         }
     }
 }
+
+/// Red marker pixels (RGB) where the segmentation sees the board in both frames.
+fn red_on_board(frames: [&Frame; 2], board: u32) -> [usize; 2] {
+    let seg = |f: &Frame| f.segmentation.clone().unwrap();
+    let (s0, s1) = (seg(frames[0]), seg(frames[1]));
+    frames.map(|f| {
+        let rgb = f.rgb.as_ref().unwrap();
+        (0..s0.len())
+            .filter(|&i| s0[i] == board && s1[i] == board)
+            .filter(|&i| {
+                let (r, g, b) = (rgb[3 * i], rgb[3 * i + 1], rgb[3 * i + 2]);
+                r > 150 && g < 100 && b < 100
+            })
+            .count()
+    })
+}
+
+#[test]
+fn wiped_marks_disappear_from_the_rendered_board() {
+    let task = tasks::find("wipe_whiteboard").unwrap();
+    let episode = tasks::episode(task.as_ref(), 0, 0).unwrap();
+    for (backend_name, backend) in backends() {
+        let mut renderer = open(backend);
+        let mut world = harness::episode::start(&episode, SimConfig::default()).unwrap();
+        let board = renderer_board_id(&mut renderer, &world);
+        let first = render_one(&mut renderer, &world, "front", Outputs::ALL);
+        let mut follower = harness::expert::KeyframeFollower::new(&episode.expert);
+        let mut never = |_: &World| false;
+        let mut halfway = None;
+        while !follower.finished() {
+            let action = follower.action(&world);
+            world.act(ActionMode::EeDelta, &action, &mut never).unwrap();
+            if halfway.is_none() && world.removed_fraction("red_marks").unwrap() >= 0.5 {
+                halfway = Some(render_one(&mut renderer, &world, "front", Outputs::ALL));
+            }
+        }
+        let removed = world.removed_fraction("red_marks").unwrap();
+        assert!(removed >= 0.9, "the expert removed only {removed}");
+        let last = render_one(&mut renderer, &world, "front", Outputs::ALL);
+        let [before, after] = red_on_board([&first, &last], board);
+        assert!(
+            before > 40,
+            "{backend_name}: only {before} red pixels to start with"
+        );
+        assert!(
+            after as f64 <= 0.15 * before as f64,
+            "{backend_name}: {after} of {before} red pixels left with {removed:.2} removed"
+        );
+        let halfway = halfway.expect("the expert passed half way");
+        let [before, middle] = red_on_board([&first, &halfway], board);
+        assert!(
+            middle < before,
+            "{backend_name}: half way, {middle} of {before} red pixels"
+        );
+        if backend_name == "gl" && std::env::var("UPDATE_GOLDEN").is_ok() {
+            let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/tasks");
+            for (frame, stage) in [(&first, "start"), (&halfway, "half"), (&last, "end")] {
+                render::image::write_rgb(
+                    &docs.join(format!("wipe_whiteboard_{stage}.png")),
+                    SIZE,
+                    SIZE,
+                    frame.rgb.as_ref().unwrap(),
+                )
+                .unwrap();
+            }
+        }
+    }
+}
+
+/// The board's segmentation id.
+fn renderer_board_id(renderer: &mut Renderer, world: &World) -> u32 {
+    renderer.load(world).unwrap();
+    renderer
+        .segmentation_labels()
+        .iter()
+        .find(|(_, label)| label == "whiteboard")
+        .map(|(id, _)| *id)
+        .expect("the board has a segmentation id")
+}

@@ -74,7 +74,7 @@ impl Condition {
                 initial,
                 threshold,
             } => {
-                format!("|{joint} - {initial:.4}| > {threshold:.4} rad")
+                format!("|{joint} - {initial:.4}| > {threshold:.4}")
             }
             Condition::Detected {
                 body,

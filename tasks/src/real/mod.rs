@@ -27,8 +27,8 @@ pub const TABLETOP_Y: [f64; 2] = [-0.35, 0.35];
 pub fn front_camera() -> CameraSpec {
     CameraSpec::looking_at(
         "front",
-        Point3::new(1.05, 0.0, TABLE_TOP + 0.55),
-        Point3::new(0.15, 0.0, TABLE_TOP + 0.05),
+        Point3::new(1.35, 0.0, TABLE_TOP + 0.75),
+        Point3::new(0.10, 0.0, TABLE_TOP + 0.26),
         42f64.to_radians(),
     )
 }
