@@ -42,6 +42,33 @@ pub fn find_task(name: &str) -> Result<Box<dyn tasks::Task>, Failure> {
     })
 }
 
+/// A variation of `task` by index or name, or an error that lists them.
+pub fn find_variation(task: &dyn tasks::Task, variation: &str) -> Result<usize, Failure> {
+    let names: Vec<String> = (0..task.variations())
+        .map(|v| task.variation_name(v))
+        .collect();
+    if let Some(v) = names.iter().position(|n| n == variation) {
+        return Ok(v);
+    }
+    match variation.parse::<usize>() {
+        Ok(v) if v < names.len() => Ok(v),
+        _ => Err(Failure::Input(format!(
+            "{} has no variation '{variation}'; its variations are {}",
+            task.name(),
+            names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| if *n == i.to_string() {
+                    n.clone()
+                } else {
+                    format!("{i} ({n})")
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        ))),
+    }
+}
+
 pub fn list(args: ListArgs) -> Result<(), Failure> {
     let listings: Vec<TaskListing> = tasks::all()
         .iter()

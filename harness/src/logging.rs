@@ -5,8 +5,11 @@ use std::io::IsTerminal;
 use tracing_subscriber::EnvFilter;
 
 pub fn init(verbose: u8) {
+    // Mesa's EGL logs an ERROR when it probes a hardware driver before settling on a software one
+    // (`DRI2: failed to load driver`) although the adapter then works; a real failure to open one is
+    // reported by the harness itself, so the probe stays quiet unless asked for with -v.
     let default = match verbose {
-        0 => "warn",
+        0 => "warn,wgpu_hal::gles::egl=off",
         1 => "info",
         2 => "debug",
         _ => "trace",

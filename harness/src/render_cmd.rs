@@ -42,9 +42,9 @@ pub struct RenderArgs {
     /// The episode's seed (with --task).
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// The task variation (with --task).
-    #[arg(long, default_value_t = 0)]
-    pub variation: usize,
+    /// The task variation (with --task): its index or name (`harness list` shows them).
+    #[arg(long, default_value = "0")]
+    pub variation: String,
     /// A built-in scene to render instead of a task.
     #[arg(long, value_enum, default_value = "anchor")]
     pub scene: BuiltinScene,
@@ -167,8 +167,9 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     let world = match &args.task {
         Some(name) => {
             let task = crate::list_cmd::find_task(name)?;
+            let variation = crate::list_cmd::find_variation(task.as_ref(), &args.variation)?;
             let episode =
-                tasks::episode(task.as_ref(), args.variation, args.seed).map_err(Failure::Input)?;
+                tasks::episode(task.as_ref(), variation, args.seed).map_err(Failure::Input)?;
             crate::episode::start(&episode, SimConfig::default())
                 .map_err(|e| Failure::Negative(e.to_string()))?
         }

@@ -108,3 +108,19 @@ fn the_expert_refuses_modes_it_cannot_act_in() {
     assert!(outcome.success, "{outcome:?}");
     assert!(outcome.progress.unwrap() >= 1.0 - 1e-12);
 }
+
+/// Not part of the default run (about 20 s more): the other real-world tasks in the `physical` grasp
+/// mode, for the README's table. `cargo test --release -p harness --test task_experts -- --ignored`.
+#[test]
+#[ignore]
+fn unplug_and_wipe_are_solved_with_a_physical_grasp() {
+    let physical = SimConfig {
+        grasp: GraspMode::Physical,
+        ..SimConfig::default()
+    };
+    for name in ["unplug_charger", "wipe_whiteboard"] {
+        let task = tasks::find(name).unwrap();
+        let successes = solved(task.as_ref(), 0, &physical, ActionMode::EeDelta);
+        assert!(successes >= 20, "{name}: {successes}/{TRIALS}");
+    }
+}
