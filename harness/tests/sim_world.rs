@@ -309,8 +309,9 @@ fn attach_grasp_lifts_a_cube_between_the_fingers() {
 
 #[test]
 fn physical_grasp_holds_a_5cm_cube_within_a_centimetre_over_a_20cm_lift() {
-    let (world, offset) = close_and_lift(GraspMode::Physical);
-    assert!(world.grasped().is_empty(), "physical mode never attaches");
+    let (mut world, offset) = close_and_lift(GraspMode::Physical);
+    // Held by friction: both fingers touch it (physical mode never welds).
+    assert_eq!(world.grasped(), vec!["cube".to_string()]);
     assert!(
         world.body_pose("cube").unwrap().translation.z > 0.65,
         "the cube was not lifted"
@@ -322,6 +323,14 @@ fn physical_grasp_holds_a_5cm_cube_within_a_centimetre_over_a_20cm_lift() {
         "fingers sank to {:.4} m",
         world.gripper_opening()
     );
+    for _ in 0..10 {
+        act(
+            &mut world,
+            ActionMode::EeDelta,
+            &[0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0],
+        );
+    }
+    assert!(world.grasped().is_empty(), "opened, it holds nothing");
 }
 
 #[test]
