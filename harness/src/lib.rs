@@ -6,11 +6,11 @@
 pub mod bench;
 pub mod cli;
 pub mod episode;
-pub mod expert;
 pub mod failure;
 pub mod list_cmd;
 pub mod logging;
 pub mod render;
 pub mod render_cmd;
 pub mod robot_cmd;
+pub mod rollout;
 pub mod sim;

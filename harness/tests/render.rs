@@ -11,7 +11,7 @@ use harness::render::{self, CameraRequest, Frame, Outputs, Renderer};
 use harness::sim::world::SCENE_SEGMENT_BASE;
 use harness::sim::{scenes, SimConfig, World};
 use nalgebra::{Isometry3, Point3, Vector3};
-use policy::ActionMode;
+use policy::{ActionMode, Policy};
 use tasks::{Body, BodyKind, CameraSpec, WorldView};
 
 const SIZE: u32 = 128;
@@ -463,11 +463,28 @@ fn wiped_marks_disappear_from_the_rendered_board() {
         let mut world = harness::episode::start(&episode, SimConfig::default()).unwrap();
         let board = renderer_board_id(&mut renderer, &world);
         let first = render_one(&mut renderer, &world, "front", Outputs::ALL);
-        let mut follower = harness::expert::KeyframeFollower::new(&episode.expert);
+        let config = harness::rollout::RolloutConfig {
+            action_mode: ActionMode::EeDelta,
+            max_steps: 400,
+            cameras: Vec::new(),
+            image_size: SIZE,
+            sim: SimConfig::default(),
+            continue_after_success: false,
+        };
+        let start = harness::rollout::episode_start(task.as_ref(), 0, 0, &episode, &config);
+        let mut expert = policy::expert::Expert::new();
+        expert.reset(&start).unwrap();
         let mut never = |_: &World| false;
         let mut halfway = None;
-        while !follower.finished() {
-            let action = follower.action(&world);
+        while !expert.finished() {
+            let observation = policy::Observation {
+                step: 0,
+                time: world.time(),
+                instruction: String::new(),
+                images: Vec::new(),
+                state: world.robot_state(),
+            };
+            let action = expert.act(&observation).unwrap();
             world.act(ActionMode::EeDelta, &action, &mut never).unwrap();
             if halfway.is_none() && world.removed_fraction("red_marks").unwrap() >= 0.5 {
                 halfway = Some(render_one(&mut renderer, &world, "front", Outputs::ALL));

@@ -5,7 +5,7 @@
 use harness::episode::start;
 use harness::sim::{SimConfig, World};
 use policy::ActionMode;
-use robots::random::{uniform, ChaCha8Rng, SeedableRng};
+use robots::random::{gaussian, uniform, ChaCha8Rng, SeedableRng};
 use tasks::conditions::all_hold;
 
 /// Runs `policy` in `mode` for the task's step limit in that mode; true if all success conditions
@@ -71,12 +71,6 @@ fn doing_nothing_never_succeeds() {
 
 /// RLBench's own random agent (README example): joint velocities drawn from N(0, 0.1) rad/s, gripper
 /// open, in the `JointVelocity` mode.
-fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
-    // Box-Muller from two platform-independent uniforms.
-    let (u1, u2) = (uniform(rng, f64::EPSILON, 1.0), uniform(rng, 0.0, 1.0));
-    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
-}
-
 #[test]
 fn rlbench_random_agent_rarely_succeeds() {
     for (task, variation) in task_variations() {

@@ -1,9 +1,30 @@
 //! The policy interface (observation, action) and the policies: MinD, expert, remote, baselines.
 //!
-//! Today: [`action`], the action modes every policy and the engine agree on. Observations and the
-//! policy trait arrive with the evaluation loop ([F], #7), MinD with [H] (#9), remote policies with
-//! [J] (#11).
+//! - [`action`]: the action modes every policy and the engine agree on;
+//! - [`observation`]: what a policy sees; [`policy`]: the [`Policy`] trait;
+//! - [`expert`]: the scripted expert; [`baselines`]: `zero` and `random`.
+//!
+//! MinD arrives with [H] (#9), remote policies with [J] (#11).
 
 pub mod action;
+pub mod baselines;
+pub mod expert;
+pub mod observation;
+pub mod policy;
 
 pub use action::ActionMode;
+pub use observation::{Image, Observation, RobotState};
+pub use policy::{EpisodeStart, Policy, PolicyError};
+
+/// The policies `--policy` names, built in this process.
+pub const BUILT_IN: [&str; 3] = ["expert", "random", "zero"];
+
+/// A fresh instance of a built-in policy by name.
+pub fn built_in(name: &str) -> Option<Box<dyn Policy>> {
+    match name {
+        "expert" => Some(Box::new(expert::Expert::new())),
+        "random" => Some(Box::new(baselines::Random::default())),
+        "zero" => Some(Box::new(baselines::Zero::default())),
+        _ => None,
+    }
+}

@@ -27,3 +27,9 @@ pub fn index(rng: &mut ChaCha8Rng, n: usize) -> usize {
         }
     }
 }
+
+/// A standard normal draw (Box-Muller from two uniforms, so platform-independent).
+pub fn gaussian(rng: &mut ChaCha8Rng) -> f64 {
+    let (u1, u2) = (uniform(rng, f64::EPSILON, 1.0), unit_interval(rng));
+    (-2.0 * u1.ln()).sqrt() * (2.0 * std::f64::consts::PI * u2).cos()
+}

@@ -173,7 +173,10 @@ impl World {
         self.controller.command = ArmCommand::Path { samples, next: 0 };
         let settle_steps = (SETTLE_TIMEOUT * self.config.physics_hz).ceil() as usize;
         let mut settling = 0;
-        'motion: loop {
+        // Whole control periods only, as RLBench steps its 0.05 s timestep: once the arm has
+        // settled, it holds there to the end of the period (a keyframe at the current pose takes one).
+        let mut arrived = false;
+        while !arrived {
             for _ in 0..self.config.substeps() {
                 self.step_physics()?;
                 if stop(self) {
@@ -182,7 +185,7 @@ impl World {
                     report.control_steps += 1;
                     return Ok(report);
                 }
-                if self.controller.path_finished() {
+                if !arrived && self.controller.path_finished() {
                     let q = self.robot.arm_positions(&self.physics.multibody_joints);
                     let error = q
                         .iter()
@@ -190,10 +193,7 @@ impl World {
                         .map(|(a, b)| (a - b).abs())
                         .fold(0.0, f64::max);
                     settling += 1;
-                    if error < SETTLED || settling > settle_steps {
-                        report.control_steps += 1;
-                        break 'motion;
-                    }
+                    arrived = error < SETTLED || settling > settle_steps;
                 }
             }
             report.control_steps += 1;

@@ -107,3 +107,26 @@ impl WorldView for World {
         self.overlaps(handle, sensor.shape.as_ref(), &pose)
     }
 }
+
+/// `[x, y, z, qw, qx, qy, qz]`.
+fn pose_vector(pose: &Isometry3<f64>) -> [f64; 7] {
+    let t = pose.translation.vector;
+    let q = pose.rotation.quaternion();
+    [t.x, t.y, t.z, q.w, q.i, q.j, q.k]
+}
+
+impl World {
+    /// The robot's state as a policy observes it.
+    pub fn robot_state(&self) -> policy::RobotState {
+        let joints = &self.physics.multibody_joints;
+        policy::RobotState {
+            joints: self.robot.arm_positions(joints),
+            joint_velocities: self.robot.arm_velocities(joints),
+            joint_command: self.controller.target,
+            tcp_pose: pose_vector(&self.robot.tcp_pose(&self.physics.bodies)),
+            tcp_command: pose_vector(&self.commanded_tcp_pose()),
+            gripper_opening: self.robot.finger_positions(joints).iter().sum(),
+            gripper_open: self.controller.gripper_open,
+        }
+    }
+}

@@ -1,0 +1,204 @@
+//! One episode of a policy in the simulated world: observe (render the cameras, read the robot),
+//! ask the policy, act, check success; timed part by part.
+
+use std::time::Instant;
+
+use policy::{ActionMode, EpisodeStart, Image, Observation, Policy};
+use tasks::conditions::{all_hold, progress};
+use tasks::{Episode, Task};
+
+use crate::render::{CameraRequest, Outputs, Renderer};
+use crate::sim::{SimConfig, World};
+
+/// How episodes are run (the same for every episode of an evaluation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutConfig {
+    pub action_mode: ActionMode,
+    /// Most actions per episode.
+    pub max_steps: usize,
+    /// Cameras rendered into each observation (none: no rendering).
+    pub cameras: Vec<String>,
+    pub image_size: u32,
+    pub sim: SimConfig,
+    /// Keep acting after the first success until the step limit (RLBench ends the episode there).
+    pub continue_after_success: bool,
+}
+
+/// How an episode ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// It ran to its end: the task succeeded (or, continuing after success, the limit came).
+    Ok,
+    /// The step limit came without a success.
+    Timeout,
+    /// The simulation, the renderer or the policy failed; the message says which and why.
+    Error,
+}
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct RolloutResult {
+    pub success_once: bool,
+    pub success_at_end: bool,
+    /// The action after which the task first succeeded (1-based).
+    pub first_success_step: Option<usize>,
+    /// Actions taken.
+    pub steps: usize,
+    /// Control periods simulated (more than `steps` in `ee_pose`, where one keyframe takes many).
+    pub control_steps: usize,
+    pub status: Status,
+    pub error: Option<String>,
+    /// The task's graded progress at the end (the removed fraction of marks), if it has one.
+    pub progress: Option<f64>,
+    pub rejected_actions: u64,
+    /// Simulated seconds, wall seconds, and the wall seconds spent in each part.
+    pub sim_time: f64,
+    pub wall_time: f64,
+    pub policy_seconds: f64,
+    pub physics_seconds: f64,
+    pub render_seconds: f64,
+}
+
+/// What the policy is told at the start of `episode`.
+pub fn episode_start(
+    task: &dyn Task,
+    variation: usize,
+    seed: u64,
+    episode: &Episode,
+    config: &RolloutConfig,
+) -> EpisodeStart {
+    EpisodeStart {
+        task: task.name().to_string(),
+        variation,
+        seed,
+        instruction: episode.instruction.clone(),
+        action_mode: config.action_mode,
+        control_dt: config.sim.control_dt(),
+        gripper_travel_time: robots::panda::FINGER_OPEN / config.sim.finger_speed,
+        expert_plan: episode.expert.iter().map(|k| k.action()).collect(),
+    }
+}
+
+/// Runs one episode. Never panics on a failing part: the result carries the error status instead.
+pub fn rollout(
+    episode: &Episode,
+    start: &EpisodeStart,
+    policy: &mut dyn Policy,
+    mut renderer: Option<&mut Renderer>,
+    config: &RolloutConfig,
+) -> RolloutResult {
+    let began = Instant::now();
+    let mut result = RolloutResult {
+        success_once: false,
+        success_at_end: false,
+        first_success_step: None,
+        steps: 0,
+        control_steps: 0,
+        status: Status::Timeout,
+        error: None,
+        progress: None,
+        rejected_actions: 0,
+        sim_time: 0.0,
+        wall_time: 0.0,
+        policy_seconds: 0.0,
+        physics_seconds: 0.0,
+        render_seconds: 0.0,
+    };
+    let fail = |mut result: RolloutResult, message: String| {
+        result.status = Status::Error;
+        result.error = Some(message);
+        result.wall_time = began.elapsed().as_secs_f64();
+        result
+    };
+    let t = Instant::now();
+    let mut world = match crate::episode::start(episode, config.sim.clone()) {
+        Ok(world) => world,
+        Err(e) => return fail(result, format!("simulation: {e}")),
+    };
+    result.physics_seconds += t.elapsed().as_secs_f64();
+    let settled_time = world.time();
+    let settled_steps = world.physics_steps();
+    let cameras: Vec<CameraRequest> = config
+        .cameras
+        .iter()
+        .map(|name| CameraRequest {
+            name: name.clone(),
+            width: config.image_size,
+            height: config.image_size,
+        })
+        .collect();
+    if cameras.is_empty() {
+        renderer = None;
+    }
+    if let Some(r) = renderer.as_deref_mut() {
+        let t = Instant::now();
+        if let Err(e) = r.load(&world) {
+            return fail(result, format!("renderer: {e}"));
+        }
+        result.render_seconds += t.elapsed().as_secs_f64();
+    }
+    if let Err(e) = policy.reset(start) {
+        return fail(result, format!("policy: {e}"));
+    }
+    let mut succeeded = |w: &World| all_hold(&episode.success, w);
+    while result.steps < config.max_steps {
+        let mut images = Vec::with_capacity(cameras.len());
+        if let Some(r) = renderer.as_deref_mut() {
+            let t = Instant::now();
+            match r.render(&world, &cameras, Outputs::RGB) {
+                Ok(frames) => images.extend(frames.into_iter().map(|f| Image {
+                    camera: f.camera.name,
+                    width: config.image_size,
+                    height: config.image_size,
+                    rgb: f.rgb.unwrap_or_default(),
+                })),
+                Err(e) => return fail(result, format!("renderer: {e}")),
+            }
+            result.render_seconds += t.elapsed().as_secs_f64();
+        }
+        let observation = Observation {
+            step: result.steps,
+            time: world.time() - settled_time,
+            instruction: start.instruction.clone(),
+            images,
+            state: world.robot_state(),
+        };
+        let t = Instant::now();
+        let action = match policy.act(&observation) {
+            Ok(action) => action,
+            Err(e) => return fail(result, format!("policy: {e}")),
+        };
+        result.policy_seconds += t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let report = world.act(config.action_mode, &action, &mut succeeded);
+        result.physics_seconds += t.elapsed().as_secs_f64();
+        if let Err(e) = report {
+            return fail(result, format!("simulation: {e}"));
+        }
+        result.steps += 1;
+        result.progress = progress(&episode.success, &world);
+        if let Some(p) = result.progress {
+            tracing::trace!("step {}: progress {p:.3}", result.steps);
+        }
+        let success = all_hold(&episode.success, &world);
+        if success && !result.success_once {
+            result.success_once = true;
+            result.first_success_step = Some(result.steps);
+        }
+        if success && !config.continue_after_success {
+            break;
+        }
+    }
+    result.success_at_end = all_hold(&episode.success, &world);
+    result.status = if result.success_once {
+        Status::Ok
+    } else {
+        Status::Timeout
+    };
+    result.rejected_actions = world.rejected_actions;
+    result.sim_time = world.time() - settled_time;
+    result.control_steps =
+        ((world.physics_steps() - settled_steps) as usize) / world.config.substeps();
+    result.wall_time = began.elapsed().as_secs_f64();
+    result
+}
