@@ -1,6 +1,6 @@
 //! The command line: `harness [run] --task T ...` (the default subcommand) and `harness robot ...`.
 
-use clap::{Args, Parser, Subcommand};
+use clap::{Parser, Subcommand};
 
 use crate::failure::Failure;
 use crate::robot_cmd::{self, RobotCommand};
@@ -32,7 +32,7 @@ pub struct Cli {
 #[derive(Debug, Subcommand)]
 pub enum Command {
     /// Evaluate a policy on tasks over seeded episodes (the default subcommand).
-    Run(RunArgs),
+    Run(Box<RunArgs>),
     /// Inspect a robot description: the built-in Franka Panda or your own URDF.
     #[command(subcommand)]
     Robot(RobotCommand),
@@ -45,14 +45,11 @@ pub enum Command {
     Render(crate::render_cmd::RenderArgs),
     /// The tasks: variations, instructions, success conditions and step limits.
     List(crate::list_cmd::ListArgs),
+    /// Join the shards (or resumed parts) of one run into one run folder.
+    Merge(crate::run::merge::MergeArgs),
 }
 
-#[derive(Debug, Args)]
-pub struct RunArgs {
-    /// Task to evaluate (repeatable), e.g. close_box.
-    #[arg(long = "task", value_name = "TASK")]
-    pub tasks: Vec<String>,
-}
+pub use crate::run::config::RunArgs;
 
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
@@ -61,23 +58,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Doctor(args)) => crate::render_cmd::doctor(args),
         Some(Command::Render(args)) => crate::render_cmd::render(args),
         Some(Command::List(args)) => crate::list_cmd::list(args),
-        Some(Command::Run(args)) => evaluate(args),
-        None => evaluate(cli.run),
+        Some(Command::Run(args)) => crate::run::evaluate(*args),
+        Some(Command::Merge(args)) => crate::run::merge::merge(args),
+        None => crate::run::evaluate(cli.run),
     }
-}
-
-fn evaluate(args: RunArgs) -> Result<(), Failure> {
-    if args.tasks.is_empty() {
-        return Err(Failure::Input(
-            "no task given: pass --task NAME (see `harness --help`)".to_string(),
-        ));
-    }
-    for task in &args.tasks {
-        crate::list_cmd::find_task(task)?;
-    }
-    Err(Failure::NotYet(format!(
-        "cannot evaluate {}: evaluation runs are not built yet (issue #7). Today: `harness list`, \
-         `harness render --task T`, `harness robot info|fk|ik`, `harness bench sim|render`.",
-        args.tasks.join(", ")
-    )))
 }

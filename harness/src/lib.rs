@@ -13,4 +13,5 @@ pub mod render;
 pub mod render_cmd;
 pub mod robot_cmd;
 pub mod rollout;
+pub mod run;
 pub mod sim;

@@ -7,6 +7,8 @@ use policy::{ActionMode, EpisodeStart, Image, Observation, Policy};
 use tasks::conditions::{all_hold, progress};
 use tasks::{Episode, Task};
 
+pub use results::Status;
+
 use crate::render::{CameraRequest, Outputs, Renderer};
 use crate::sim::{SimConfig, World};
 
@@ -22,18 +24,6 @@ pub struct RolloutConfig {
     pub sim: SimConfig,
     /// Keep acting after the first success until the step limit (RLBench ends the episode there).
     pub continue_after_success: bool,
-}
-
-/// How an episode ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Status {
-    /// It ran to its end: the task succeeded (or, continuing after success, the limit came).
-    Ok,
-    /// The step limit came without a success.
-    Timeout,
-    /// The simulation, the renderer or the policy failed; the message says which and why.
-    Error,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -127,7 +117,8 @@ pub fn rollout(
             height: config.image_size,
         })
         .collect();
-    if cameras.is_empty() {
+    // A policy that does not read images gets none: nothing is rendered for it.
+    if cameras.is_empty() || !policy.uses_images() {
         renderer = None;
     }
     if let Some(r) = renderer.as_deref_mut() {

@@ -1,5 +1,15 @@
-//! Episode records, CSV / JSON / MCAP writers, statistics and run comparison; committed baselines
-//! live under `results/baselines/`.
+//! Episode records, the `episodes.csv` they are appended to, statistics for success rates and the
+//! run summary.
 //!
-//! Empty for now: records and writers arrive with [F] (#7), MCAP with [G] (#8), comparison with
-//! [K] (#12). See the README's architecture section.
+//! - [`record`]: one finished episode ([`EpisodeRecord`]) and its key;
+//! - [`episodes_csv`]: appending, reading back (a cut-short last line tolerated) and rewriting;
+//! - [`stats`]: Wilson score intervals, mean and standard deviation, medians;
+//! - [`summary`]: per task and overall rates, intervals, per-run means, speed medians.
+
+pub mod episodes_csv;
+pub mod record;
+pub mod stats;
+pub mod summary;
+
+pub use record::{EpisodeKey, EpisodeRecord, Status};
+pub use summary::{Summary, SummaryRow};

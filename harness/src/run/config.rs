@@ -1,0 +1,344 @@
+//! The options of `harness run`: from the command line, from a TOML `--config` file (the command
+//! line wins), resolved into the [`RunConfig`] that `run.json` records and `--resume` and `merge`
+//! compare.
+
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use policy::ActionMode;
+use serde::{Deserialize, Serialize};
+
+use crate::failure::Failure;
+use crate::sim::GraspMode;
+
+/// Everything optional, so that a config file can fill what the command line leaves out.
+#[derive(Debug, Clone, Default, Args, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub struct RunArgs {
+    /// Task to evaluate (repeatable): a name from `harness list`, or `all`, `rlbench`, `real`.
+    #[arg(long = "task", value_name = "TASK")]
+    #[serde(default)]
+    pub tasks: Vec<String>,
+    /// The policy: expert (the default until MinD ships a checkpoint), random, zero; mind and
+    /// remote arrive with issues #9 and #11.
+    #[arg(long)]
+    pub policy: Option<String>,
+    /// A policy checkpoint folder (for policies that load one).
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint: Option<PathBuf>,
+    /// Trials (seeded episodes) per task variation and run [default: 25].
+    #[arg(long)]
+    pub trials: Option<usize>,
+    /// Independent runs, each with its own seeds; the paper averages 3 [default: 1].
+    #[arg(long)]
+    pub runs: Option<usize>,
+    /// Base seed: every episode's seed derives from it, the task, variation, run and trial [default: 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Only this variation (index or name) of every task [default: all of them].
+    #[arg(long)]
+    pub variation: Option<String>,
+    /// Episodes run in parallel, each worker with its own world and renderer [default: the cores].
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Most actions per episode [default: the task's limit in the action mode].
+    #[arg(long)]
+    pub max_steps: Option<usize>,
+    /// joint_velocity, joint_position, joint_position_delta, ee_delta or ee_pose [default: the
+    /// task's own: ee_pose for RLBench, ee_delta for the real-world tasks].
+    #[arg(long)]
+    pub action_mode: Option<String>,
+    /// Cameras in each observation, comma-separated, or `none` [default: front,wrist].
+    #[arg(long)]
+    pub cameras: Option<String>,
+    /// Image width and height in pixels [default: 128].
+    #[arg(long)]
+    pub image_size: Option<u32>,
+    /// attach (RLBench's) or physical (friction only) [default: attach].
+    #[arg(long)]
+    pub grasp: Option<String>,
+    /// Keep acting after the first success until the step limit (RLBench stops there).
+    #[arg(long)]
+    #[serde(default)]
+    pub continue_after_success: bool,
+    /// Where the results go [default: runs/<utc-time>-<tasks>-<policy>/].
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Finish an interrupted run in DIR with its own settings (only --workers may change).
+    #[arg(long, value_name = "DIR", conflicts_with = "out")]
+    #[serde(skip)]
+    pub resume: Option<PathBuf>,
+    /// Run only slice i of N of all episodes (i in 0..N), for job arrays; `harness merge` joins them.
+    #[arg(long, value_name = "i/N")]
+    pub shard: Option<String>,
+    /// A TOML file with any of these options (keys as the long names with `_`: trials = 25,
+    /// tasks = ["close_box"], ...); the command line wins.
+    #[arg(long, value_name = "FILE")]
+    #[serde(skip)]
+    pub config: Option<PathBuf>,
+}
+
+/// What makes two runs the same experiment: `--resume` and `merge` require these to be equal.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfig {
+    pub tasks: Vec<String>,
+    pub policy: String,
+    pub checkpoint: Option<PathBuf>,
+    pub checkpoint_hash: String,
+    pub trials: usize,
+    pub runs: usize,
+    pub seed: u64,
+    /// `None`: every variation of every task.
+    pub variation: Option<String>,
+    pub max_steps: Option<usize>,
+    /// `None`: each task's own mode.
+    pub action_mode: Option<ActionMode>,
+    pub cameras: Vec<String>,
+    pub image_size: u32,
+    pub grasp: GraspMode,
+    pub continue_after_success: bool,
+}
+
+/// A slice of the episodes: those whose index in the full plan is `index` modulo `count`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Shard {
+    pub index: usize,
+    pub count: usize,
+}
+
+impl Shard {
+    pub fn parse(spec: &str) -> Result<Shard, Failure> {
+        let bad = || {
+            Failure::Input(format!(
+                "--shard '{spec}' is not i/N with 0 <= i < N (e.g. --shard 0/4)"
+            ))
+        };
+        let (i, n) = spec.split_once('/').ok_or_else(bad)?;
+        let (index, count) = (
+            i.trim().parse::<usize>().map_err(|_| bad())?,
+            n.trim().parse::<usize>().map_err(|_| bad())?,
+        );
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+}
+
+impl RunArgs {
+    /// The command line over the config file's values.
+    pub fn with_file(self) -> Result<RunArgs, Failure> {
+        let Some(path) = self.config.clone() else {
+            return Ok(self);
+        };
+        let file = read_file(&path)?;
+        Ok(RunArgs {
+            tasks: if self.tasks.is_empty() {
+                file.tasks
+            } else {
+                self.tasks
+            },
+            policy: self.policy.or(file.policy),
+            checkpoint: self.checkpoint.or(file.checkpoint),
+            trials: self.trials.or(file.trials),
+            runs: self.runs.or(file.runs),
+            seed: self.seed.or(file.seed),
+            variation: self.variation.or(file.variation),
+            workers: self.workers.or(file.workers),
+            max_steps: self.max_steps.or(file.max_steps),
+            action_mode: self.action_mode.or(file.action_mode),
+            cameras: self.cameras.or(file.cameras),
+            image_size: self.image_size.or(file.image_size),
+            grasp: self.grasp.or(file.grasp),
+            continue_after_success: self.continue_after_success || file.continue_after_success,
+            out: self.out.or(file.out),
+            resume: self.resume,
+            shard: self.shard.or(file.shard),
+            config: Some(path),
+        })
+    }
+
+    /// Whether any option that defines the experiment was given (not allowed with --resume).
+    pub fn defines_experiment(&self) -> bool {
+        !self.tasks.is_empty()
+            || self.policy.is_some()
+            || self.checkpoint.is_some()
+            || self.trials.is_some()
+            || self.runs.is_some()
+            || self.seed.is_some()
+            || self.variation.is_some()
+            || self.max_steps.is_some()
+            || self.action_mode.is_some()
+            || self.cameras.is_some()
+            || self.image_size.is_some()
+            || self.grasp.is_some()
+            || self.continue_after_success
+            || self.shard.is_some()
+            || self.config.is_some()
+    }
+}
+
+fn read_file(path: &Path) -> Result<RunArgs, Failure> {
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        Failure::Input(format!(
+            "cannot read the config file {}: {e}",
+            path.display()
+        ))
+    })?;
+    toml::from_str(&text).map_err(|e| {
+        Failure::Input(format!(
+            "the config file {} is not a valid run config: {}",
+            path.display(),
+            e.to_string().trim_end()
+        ))
+    })
+}
+
+/// `--task` values expanded: `all`, `rlbench` and `real` name suites; names are checked.
+pub fn expand_tasks(names: &[String]) -> Result<Vec<String>, Failure> {
+    if names.is_empty() {
+        return Err(Failure::Input(
+            "no task given: pass --task NAME (or all, rlbench, real); `harness list` shows the tasks"
+                .to_string(),
+        ));
+    }
+    let mut out: Vec<String> = Vec::new();
+    for name in names {
+        let selected: Vec<String> = match name.as_str() {
+            "all" => tasks::all().iter().map(|t| t.name().to_string()).collect(),
+            "rlbench" | "real" => tasks::all()
+                .iter()
+                .filter(|t| t.suite().name() == name)
+                .map(|t| t.name().to_string())
+                .collect(),
+            _ => vec![crate::list_cmd::find_task(name)?.name().to_string()],
+        };
+        for t in selected {
+            if !out.contains(&t) {
+                out.push(t);
+            }
+        }
+    }
+    Ok(out)
+}
+
+pub fn parse_action_mode(name: &str) -> Result<ActionMode, Failure> {
+    ActionMode::ALL
+        .into_iter()
+        .find(|m| m.name() == name)
+        .ok_or_else(|| {
+            let all: Vec<&str> = ActionMode::ALL.iter().map(|m| m.name()).collect();
+            Failure::Input(format!(
+                "unknown action mode '{name}'; the modes are {}",
+                all.join(", ")
+            ))
+        })
+}
+
+pub fn parse_grasp(name: &str) -> Result<GraspMode, Failure> {
+    match name {
+        "attach" => Ok(GraspMode::Attach),
+        "physical" => Ok(GraspMode::Physical),
+        _ => Err(Failure::Input(format!(
+            "unknown grasp mode '{name}'; use attach or physical"
+        ))),
+    }
+}
+
+/// Resolves the experiment's settings (defaults filled, every value checked).
+pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
+    let tasks = expand_tasks(&args.tasks)?;
+    let policy = args.policy.clone().unwrap_or_else(|| "expert".to_string());
+    match policy.as_str() {
+        p if policy::BUILT_IN.contains(&p) => {}
+        "mind" => {
+            return Err(Failure::NotYet(
+                "--policy mind: MinD inference arrives with issue #9 and its checkpoint with #10; \
+                 use --policy expert, random or zero today"
+                    .to_string(),
+            ))
+        }
+        "remote" => return Err(Failure::NotYet(
+            "--policy remote: the openpi websocket client arrives with issue #11; use --policy \
+                 expert, random or zero today"
+                .to_string(),
+        )),
+        other => {
+            return Err(Failure::Input(format!(
+                "unknown policy '{other}'; the policies are expert, random, zero (mind and remote \
+                 are not built yet)"
+            )))
+        }
+    }
+    if let Some(checkpoint) = &args.checkpoint {
+        return Err(Failure::Input(format!(
+            "--checkpoint {}: the {policy} policy takes no checkpoint",
+            checkpoint.display()
+        )));
+    }
+    let positive = |value: Option<usize>, default: usize, what: &str| match value {
+        Some(0) => Err(Failure::Input(format!("--{what} must be at least 1"))),
+        Some(v) => Ok(v),
+        None => Ok(default),
+    };
+    let trials = positive(args.trials, 25, "trials")?;
+    let runs = positive(args.runs, 1, "runs")?;
+    let max_steps = match args.max_steps {
+        Some(0) => return Err(Failure::Input("--max-steps must be at least 1".into())),
+        other => other,
+    };
+    let action_mode = args
+        .action_mode
+        .as_deref()
+        .map(parse_action_mode)
+        .transpose()?;
+    let cameras: Vec<String> = match args.cameras.as_deref() {
+        None => vec!["front".to_string(), "wrist".to_string()],
+        Some("none") | Some("") => Vec::new(),
+        Some(list) => list.split(',').map(|c| c.trim().to_string()).collect(),
+    };
+    let image_size = args.image_size.unwrap_or(128);
+    if image_size == 0 || image_size > 2048 {
+        return Err(Failure::Input(format!(
+            "--image-size must be in 1..=2048, got {image_size}"
+        )));
+    }
+    let grasp = parse_grasp(args.grasp.as_deref().unwrap_or("attach"))?;
+    for name in &tasks {
+        let task = crate::list_cmd::find_task(name)?;
+        if let Some(v) = &args.variation {
+            crate::list_cmd::find_variation(task.as_ref(), v)?;
+        }
+        let episode = tasks::episode(task.as_ref(), 0, 0).map_err(Failure::Input)?;
+        for camera in &cameras {
+            if !episode.scene.cameras.iter().any(|c| &c.name == camera) {
+                let known: Vec<&str> = episode
+                    .scene
+                    .cameras
+                    .iter()
+                    .map(|c| c.name.as_str())
+                    .collect();
+                return Err(Failure::Input(format!(
+                    "--cameras: {name} has no camera '{camera}'; its cameras are {} (or none)",
+                    known.join(", ")
+                )));
+            }
+        }
+    }
+    Ok(RunConfig {
+        tasks,
+        policy,
+        checkpoint: None,
+        checkpoint_hash: String::new(),
+        trials,
+        runs,
+        seed: args.seed.unwrap_or(0),
+        variation: args.variation.clone(),
+        max_steps,
+        action_mode,
+        cameras,
+        image_size,
+        grasp,
+        continue_after_success: args.continue_after_success,
+    })
+}

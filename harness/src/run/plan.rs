@@ -1,0 +1,109 @@
+//! Which episodes a run holds and their seeds. An episode's seed is a pure function of (base seed,
+//! task, variation, run, trial), so outcomes do not depend on worker count, order or sharding.
+
+use policy::ActionMode;
+use results::EpisodeKey;
+
+use super::config::{RunConfig, Shard};
+use crate::failure::Failure;
+
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedEpisode {
+    pub key: EpisodeKey,
+    pub variation_name: String,
+    pub seed: u64,
+    pub action_mode: ActionMode,
+    pub max_steps: usize,
+}
+
+/// The seed of one episode: FNV-1a over its coordinates, finished with SplitMix64.
+pub fn episode_seed(base: u64, task: &str, variation: usize, run: usize, trial: usize) -> u64 {
+    let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
+    let mut feed = |bytes: &[u8]| {
+        for &b in bytes {
+            hash ^= b as u64;
+            hash = hash.wrapping_mul(0x0100_0000_01b3);
+        }
+    };
+    feed(&base.to_le_bytes());
+    feed(task.as_bytes());
+    feed(&[0]);
+    for v in [variation, run, trial] {
+        feed(&(v as u64).to_le_bytes());
+    }
+    let mut z = hash.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+/// Every episode of the run in its canonical order (task, variation, run, trial), or the shard's
+/// slice of them.
+pub fn plan(config: &RunConfig, shard: Option<Shard>) -> Result<Vec<PlannedEpisode>, Failure> {
+    let mut all = Vec::new();
+    for name in &config.tasks {
+        let task = crate::list_cmd::find_task(name)?;
+        let variations: Vec<usize> = match &config.variation {
+            Some(v) => vec![crate::list_cmd::find_variation(task.as_ref(), v)?],
+            None => (0..task.variations()).collect(),
+        };
+        let action_mode = config
+            .action_mode
+            .unwrap_or_else(|| task.default_action_mode());
+        let max_steps = config
+            .max_steps
+            .unwrap_or_else(|| task.step_limit(action_mode));
+        for &variation in &variations {
+            for run in 0..config.runs {
+                for trial in 0..config.trials {
+                    all.push(PlannedEpisode {
+                        key: EpisodeKey {
+                            task: name.clone(),
+                            variation_index: variation,
+                            run,
+                            trial,
+                        },
+                        variation_name: task.variation_name(variation),
+                        seed: episode_seed(config.seed, name, variation, run, trial),
+                        action_mode,
+                        max_steps,
+                    });
+                }
+            }
+        }
+    }
+    Ok(match shard {
+        None => all,
+        Some(s) => all
+            .into_iter()
+            .enumerate()
+            .filter(|(i, _)| i % s.count == s.index)
+            .map(|(_, e)| e)
+            .collect(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn seeds_depend_on_every_coordinate_and_nothing_else() {
+        let s = episode_seed(0, "close_box", 0, 0, 0);
+        assert_eq!(s, episode_seed(0, "close_box", 0, 0, 0));
+        for other in [
+            episode_seed(1, "close_box", 0, 0, 0),
+            episode_seed(0, "close_laptop_lid", 0, 0, 0),
+            episode_seed(0, "close_box", 1, 0, 0),
+            episode_seed(0, "close_box", 0, 1, 0),
+            episode_seed(0, "close_box", 0, 0, 1),
+        ] {
+            assert_ne!(s, other);
+        }
+        // Run and trial are not interchangeable.
+        assert_ne!(
+            episode_seed(0, "close_box", 0, 1, 2),
+            episode_seed(0, "close_box", 0, 2, 1)
+        );
+    }
+}
