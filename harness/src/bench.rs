@@ -22,6 +22,9 @@ pub enum BenchCommand {
     /// control steps/s with one render each (the anchors' "lean" figures). Pin it to one core to
     /// compare: `taskset -c 0 harness bench render`.
     Render(RenderBenchArgs),
+    /// Whole episodes of the expert on every task: episodes/s and actions/s of the full loop
+    /// (simulation, rendering of the cameras, policy), split into its parts.
+    Episode(crate::bench_episode::EpisodeBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -114,6 +117,7 @@ pub struct SimBenchResult {
 pub fn run(command: BenchCommand) -> Result<(), Failure> {
     match command {
         BenchCommand::Render(args) => bench_render(&args),
+        BenchCommand::Episode(args) => crate::bench_episode::bench_episode(&args),
         BenchCommand::Sim(args) => {
             if args.repeats == 0 || !(args.seconds.is_finite() && args.seconds > 0.0) {
                 return Err(Failure::Input(

@@ -51,6 +51,7 @@ pub fn run_expert_in(
         image_size: 0,
         sim: config,
         continue_after_success: false,
+        force_render: false,
     };
     let start = episode_start(task, 0, 0, episode, &rollout_config);
     let mut expert = policy::expert::Expert::new();

@@ -4,6 +4,7 @@
 //! the wgpu renderer, the episode loop and evaluation runs land here next (issues [B], [C], [F]).
 
 pub mod bench;
+pub mod bench_episode;
 pub mod cli;
 pub mod episode;
 pub mod failure;

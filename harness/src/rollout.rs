@@ -24,6 +24,8 @@ pub struct RolloutConfig {
     pub sim: SimConfig,
     /// Keep acting after the first success until the step limit (RLBench ends the episode there).
     pub continue_after_success: bool,
+    /// Render the cameras even for a policy that reads no images (to time the whole loop).
+    pub force_render: bool,
 }
 
 #[derive(Debug, Clone, PartialEq)]
@@ -118,7 +120,7 @@ pub fn rollout(
         })
         .collect();
     // A policy that does not read images gets none: nothing is rendered for it.
-    if cameras.is_empty() || !policy.uses_images() {
+    if cameras.is_empty() || !(policy.uses_images() || config.force_render) {
         renderer = None;
     }
     if let Some(r) = renderer.as_deref_mut() {

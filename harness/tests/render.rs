@@ -470,6 +470,7 @@ fn wiped_marks_disappear_from_the_rendered_board() {
             image_size: SIZE,
             sim: SimConfig::default(),
             continue_after_success: false,
+            force_render: false,
         };
         let start = harness::rollout::episode_start(task.as_ref(), 0, 0, &episode, &config);
         let mut expert = policy::expert::Expert::new();
@@ -532,4 +533,64 @@ fn renderer_board_id(renderer: &mut Renderer, world: &World) -> u32 {
         .find(|(_, label)| label == "whiteboard")
         .map(|(id, _)| *id)
         .expect("the board has a segmentation id")
+}
+
+/// The expert, reading the images it is given: what a vision policy sees in the loop.
+struct LookingExpert {
+    expert: policy::expert::Expert,
+    seen: Vec<Vec<policy::Image>>,
+}
+
+impl Policy for LookingExpert {
+    fn name(&self) -> &str {
+        "looking-expert"
+    }
+    fn reset(&mut self, start: &policy::EpisodeStart) -> Result<(), policy::PolicyError> {
+        self.expert.reset(start)
+    }
+    fn act(&mut self, observation: &policy::Observation) -> Result<Vec<f64>, policy::PolicyError> {
+        self.seen.push(observation.images.clone());
+        self.expert.act(observation)
+    }
+}
+
+#[test]
+fn the_episode_loop_hands_a_vision_policy_its_cameras_every_step() {
+    let task = tasks::find("unplug_charger").unwrap();
+    let episode = tasks::episode(task.as_ref(), 0, 1).unwrap();
+    let config = harness::rollout::RolloutConfig {
+        action_mode: ActionMode::EeDelta,
+        max_steps: 200,
+        cameras: vec!["front".into(), "wrist".into()],
+        image_size: 64,
+        sim: SimConfig::default(),
+        continue_after_success: false,
+        force_render: false,
+    };
+    let start = harness::rollout::episode_start(task.as_ref(), 0, 1, &episode, &config);
+    for (backend_name, backend) in backends() {
+        let mut renderer = open(backend);
+        let mut policy = LookingExpert {
+            expert: policy::expert::Expert::new(),
+            seen: Vec::new(),
+        };
+        let result =
+            harness::rollout::rollout(&episode, &start, &mut policy, Some(&mut renderer), &config);
+        assert!(result.success_once, "{backend_name}: {result:?}");
+        assert_eq!(policy.seen.len(), result.steps);
+        for images in &policy.seen {
+            let names: Vec<&str> = images.iter().map(|i| i.camera.as_str()).collect();
+            assert_eq!(names, ["front", "wrist"]);
+            for image in images {
+                assert_eq!((image.width, image.height), (64, 64));
+                assert_eq!(image.rgb.len(), 64 * 64 * 3);
+            }
+        }
+        let (first, last) = (&policy.seen[0], policy.seen.last().unwrap());
+        assert_ne!(
+            first[1].rgb, last[1].rgb,
+            "{backend_name}: the wrist view never changed"
+        );
+        assert!(result.render_seconds > 0.0);
+    }
 }

@@ -185,3 +185,30 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Failure> {
         .and_then(|_| std::fs::rename(&tmp, path))
         .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn recorded_versions_are_the_locked_ones() {
+        let lock = include_str!("../../../Cargo.lock");
+        for (name, version) in [("rapier3d", RAPIER_VERSION), ("wgpu", WGPU_VERSION)] {
+            let entry = format!("name = \"{name}\"\nversion = \"{version}\"");
+            assert!(
+                lock.contains(&entry),
+                "Cargo.lock does not lock {name} {version}"
+            );
+        }
+    }
+
+    #[test]
+    fn utc_times_are_well_formed() {
+        let (compact, rfc) = utc_now();
+        assert_eq!(compact.len(), 16, "{compact}");
+        assert!(
+            rfc.starts_with("20") && rfc.ends_with('Z') && rfc.len() == 20,
+            "{rfc}"
+        );
+    }
+}

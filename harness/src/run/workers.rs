@@ -29,6 +29,7 @@ fn rollout_config(config: &RunConfig, planned: &PlannedEpisode) -> RolloutConfig
             ..SimConfig::default()
         },
         continue_after_success: config.continue_after_success,
+        force_render: false,
     }
 }
 
