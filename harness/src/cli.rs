@@ -36,7 +36,8 @@ pub enum Command {
     /// Inspect a robot description: the built-in Franka Panda or your own URDF.
     #[command(subcommand)]
     Robot(RobotCommand),
-    /// Benchmarks: `harness bench sim` times the physics, `harness bench render` the renderer.
+    /// Benchmarks: `bench sim` times the physics, `bench render` the renderer, `bench episode` whole
+    /// expert episodes.
     #[command(subcommand)]
     Bench(crate::bench::BenchCommand),
     /// Check that rendering works here: adapter, backend, driver and a test render's time.

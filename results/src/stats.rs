@@ -74,6 +74,22 @@ mod tests {
         let (lo, hi) = wilson(25, 25, Z_95);
         assert!((lo - 0.8668).abs() < 1e-4 && hi == 1.0, "{lo} {hi}");
         assert_eq!(wilson(0, 0, Z_95), (0.0, 1.0));
+        // ../shared/reference/peer-harnesses.md §5.1 (exact computations, three decimals).
+        for (k, n, lo, hi) in [
+            (5, 25, 0.089, 0.391),
+            (10, 25, 0.234, 0.593),
+            (13, 25, 0.335, 0.700),
+            (15, 25, 0.407, 0.766),
+            (23, 25, 0.750, 0.978),
+            (38, 75, 0.396, 0.617),
+            (60, 75, 0.696, 0.875),
+        ] {
+            let (l, h) = wilson(k, n, Z_95);
+            assert!(
+                (l - lo).abs() < 5e-4 && (h - hi).abs() < 5e-4,
+                "{k}/{n}: [{l:.4}, {h:.4}] vs [{lo}, {hi}]"
+            );
+        }
     }
 
     #[test]

@@ -188,17 +188,6 @@ fn bad_arguments_name_the_input_and_exit_2() {
 }
 
 #[test]
-fn run_says_plainly_that_evaluation_is_not_built_yet() {
-    let output = harness(&["--task", "close_box"]);
-    assert_eq!(output.status.code(), Some(1));
-    assert!(
-        stderr(&output).contains("not built yet"),
-        "{}",
-        stderr(&output)
-    );
-}
-
-#[test]
 fn info_lists_links_joints_limits_and_collision_shapes() {
     let text = stdout(&harness(&["robot", "info"]));
     for needle in [
