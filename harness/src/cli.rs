@@ -48,6 +48,8 @@ pub enum Command {
     List(crate::list_cmd::ListArgs),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(crate::run::merge::MergeArgs),
+    /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
+    Replay(crate::replay_cmd::ReplayArgs),
 }
 
 pub use crate::run::config::RunArgs;
@@ -61,6 +63,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::List(args)) => crate::list_cmd::list(args),
         Some(Command::Run(args)) => crate::run::evaluate(*args),
         Some(Command::Merge(args)) => crate::run::merge::merge(args),
+        Some(Command::Replay(args)) => crate::replay_cmd::replay(args),
         None => crate::run::evaluate(cli.run),
     }
 }

@@ -76,8 +76,21 @@ pub fn rollout(
     episode: &Episode,
     start: &EpisodeStart,
     policy: &mut dyn Policy,
+    renderer: Option<&mut Renderer>,
+    config: &RolloutConfig,
+) -> RolloutResult {
+    rollout_recorded(episode, start, policy, renderer, config, None)
+}
+
+/// [`rollout`], recording the episode as MCAP to `record` when given (the cameras are then rendered
+/// whatever the policy reads).
+pub fn rollout_recorded(
+    episode: &Episode,
+    start: &EpisodeStart,
+    policy: &mut dyn Policy,
     mut renderer: Option<&mut Renderer>,
     config: &RolloutConfig,
+    record: Option<&std::path::Path>,
 ) -> RolloutResult {
     let began = Instant::now();
     let mut result = RolloutResult {
@@ -120,7 +133,7 @@ pub fn rollout(
         })
         .collect();
     // A policy that does not read images gets none: nothing is rendered for it.
-    if cameras.is_empty() || !(policy.uses_images() || config.force_render) {
+    if cameras.is_empty() || !(policy.uses_images() || config.force_render || record.is_some()) {
         renderer = None;
     }
     if let Some(r) = renderer.as_deref_mut() {
@@ -133,6 +146,24 @@ pub fn rollout(
     if let Err(e) = policy.reset(start) {
         return fail(result, format!("policy: {e}"));
     }
+    let recorded_cameras: Vec<String> = if renderer.is_some() {
+        config.cameras.clone()
+    } else {
+        Vec::new()
+    };
+    let mut recorder = match record {
+        Some(path) => match crate::recording::Recorder::create(
+            path,
+            &world,
+            &recorded_cameras,
+            config.image_size,
+            config.action_mode.name(),
+        ) {
+            Ok(r) => Some(r),
+            Err(e) => return fail(result, format!("recording: {e}")),
+        },
+        None => None,
+    };
     let mut succeeded = |w: &World| all_hold(&episode.success, w);
     while result.steps < config.max_steps {
         let mut images = Vec::with_capacity(cameras.len());
@@ -162,6 +193,9 @@ pub fn rollout(
             Err(e) => return fail(result, format!("policy: {e}")),
         };
         result.policy_seconds += t.elapsed().as_secs_f64();
+        let before = recorder
+            .as_ref()
+            .map(|r| (world.time(), r.frame_poses(&world)));
         let t = Instant::now();
         let report = world.act(config.action_mode, &action, &mut succeeded);
         result.physics_seconds += t.elapsed().as_secs_f64();
@@ -174,6 +208,19 @@ pub fn rollout(
             tracing::trace!("step {}: progress {p:.3}", result.steps);
         }
         let success = all_hold(&episode.success, &world);
+        if let (Some(r), Some((observed_at, frames))) = (recorder.as_mut(), before) {
+            if let Err(e) = r.step(
+                &observation,
+                observed_at,
+                &action,
+                &world,
+                success,
+                result.progress,
+                &frames,
+            ) {
+                return fail(result, format!("recording: {e}"));
+            }
+        }
         if success && !result.success_once {
             result.success_once = true;
             result.first_success_step = Some(result.steps);
@@ -192,6 +239,43 @@ pub fn rollout(
     result.sim_time = world.time() - settled_time;
     result.control_steps =
         ((world.physics_steps() - settled_steps) as usize) / world.config.substeps();
+    if let Some(r) = recorder {
+        let metadata = recording_metadata(start, policy.name(), config, &result);
+        if let Err(e) = r.finish(metadata) {
+            return fail(result, format!("recording: {e}"));
+        }
+    }
     result.wall_time = began.elapsed().as_secs_f64();
     result
+}
+
+/// The MCAP metadata record: what the episode was (enough to replay it) and how it went.
+fn recording_metadata(
+    start: &EpisodeStart,
+    policy: &str,
+    config: &RolloutConfig,
+    result: &RolloutResult,
+) -> std::collections::BTreeMap<String, String> {
+    let grasp = match config.sim.grasp {
+        crate::sim::GraspMode::Attach => "attach",
+        crate::sim::GraspMode::Physical => "physical",
+    };
+    [
+        ("task", start.task.clone()),
+        ("variation", start.variation.to_string()),
+        ("seed", start.seed.to_string()),
+        ("instruction", start.instruction.clone()),
+        ("policy", policy.to_string()),
+        ("action_mode", config.action_mode.name().to_string()),
+        ("grasp", grasp.to_string()),
+        ("max_steps", config.max_steps.to_string()),
+        ("success_once", result.success_once.to_string()),
+        ("success_at_end", result.success_at_end.to_string()),
+        ("status", result.status.name().to_string()),
+        ("steps", result.steps.to_string()),
+        ("harness_version", env!("CARGO_PKG_VERSION").to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
 }

@@ -4,9 +4,12 @@
 //! - [`record`]: one finished episode ([`EpisodeRecord`]) and its key;
 //! - [`episodes_csv`]: appending, reading back (a cut-short last line tolerated) and rewriting;
 //! - [`stats`]: Wilson score intervals, mean and standard deviation, medians;
-//! - [`summary`]: per task and overall rates, intervals, per-run means, speed medians.
+//! - [`summary`]: per task and overall rates, intervals, per-run means, speed medians;
+//! - [`mcap_log`]: one episode as an MCAP file for Foxglove.
 
 pub mod episodes_csv;
+pub mod mcap_log;
+mod mcap_schemas;
 pub mod record;
 pub mod stats;
 pub mod summary;

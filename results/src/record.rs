@@ -63,6 +63,9 @@ pub struct EpisodeRecord {
     pub progress: Option<f64>,
     /// Actions rejected by the sanitising rule (wrong length, NaN, infinity).
     pub rejected_actions: u64,
+    /// The episode's MCAP file, relative to the run folder; empty when not recorded.
+    #[serde(default)]
+    pub recording: String,
     /// Simulated seconds of the episode (after the scene settled).
     pub sim_time_s: f64,
     // Timing: wall-clock figures of this machine, the only columns that differ between equal runs.

@@ -13,7 +13,18 @@ fn write(
     data: &[u8],
 ) -> std::io::Result<()> {
     let file = File::create(path)?;
-    let mut encoder = png::Encoder::new(BufWriter::new(file), width, height);
+    encode(BufWriter::new(file), width, height, color, depth, data)
+}
+
+fn encode<W: std::io::Write>(
+    out: W,
+    width: u32,
+    height: u32,
+    color: png::ColorType,
+    depth: png::BitDepth,
+    data: &[u8],
+) -> std::io::Result<()> {
+    let mut encoder = png::Encoder::new(out, width, height);
     encoder.set_color(color);
     encoder.set_depth(depth);
     let mut writer = encoder.write_header().map_err(std::io::Error::other)?;
@@ -21,6 +32,20 @@ fn write(
         .write_image_data(data)
         .map_err(std::io::Error::other)?;
     writer.finish().map_err(std::io::Error::other)
+}
+
+/// An RGB image as PNG bytes (for recordings).
+pub fn rgb_png(width: u32, height: u32, rgb: &[u8]) -> std::io::Result<Vec<u8>> {
+    let mut bytes = Vec::new();
+    encode(
+        &mut bytes,
+        width,
+        height,
+        png::ColorType::Rgb,
+        png::BitDepth::Eight,
+        rgb,
+    )?;
+    Ok(bytes)
 }
 
 pub fn write_rgb(path: &Path, width: u32, height: u32, rgb: &[u8]) -> std::io::Result<()> {

@@ -61,6 +61,10 @@ pub struct RunArgs {
     #[arg(long)]
     #[serde(default)]
     pub continue_after_success: bool,
+    /// Record episodes as MCAP files for Foxglove under DIR/episodes/: `mcap` (every episode) or
+    /// `failures` (only episodes that did not succeed). Recording renders the cameras.
+    #[arg(long, value_name = "WHAT")]
+    pub record: Option<String>,
     /// Where the results go [default: runs/<utc-time>-<tasks>-<policy>/].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
@@ -97,6 +101,16 @@ pub struct RunConfig {
     pub image_size: u32,
     pub grasp: GraspMode,
     pub continue_after_success: bool,
+    /// MCAP recording of every episode, or of failures only.
+    #[serde(default)]
+    pub record: Option<Record>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Record {
+    Mcap,
+    Failures,
 }
 
 /// A slice of the episodes: those whose index in the full plan is `index` modulo `count`.
@@ -151,6 +165,7 @@ impl RunArgs {
             image_size: self.image_size.or(file.image_size),
             grasp: self.grasp.or(file.grasp),
             continue_after_success: self.continue_after_success || file.continue_after_success,
+            record: self.record.or(file.record),
             out: self.out.or(file.out),
             resume: self.resume,
             shard: self.shard.or(file.shard),
@@ -173,6 +188,7 @@ impl RunArgs {
             || self.image_size.is_some()
             || self.grasp.is_some()
             || self.continue_after_success
+            || self.record.is_some()
             || self.shard.is_some()
             || self.config.is_some()
     }
@@ -304,6 +320,19 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         )));
     }
     let grasp = parse_grasp(args.grasp.as_deref().unwrap_or("attach"))?;
+    let record = match args.record.as_deref() {
+        None => None,
+        Some("mcap") => Some(Record::Mcap),
+        Some("failures") => Some(Record::Failures),
+        Some(other) => {
+            return Err(Failure::Input(format!(
+                "--record '{other}': use mcap (every episode) or failures"
+            )))
+        }
+    };
+    if record.is_some() && cameras.is_empty() {
+        tracing::warn!("--record with --cameras none: the recordings hold no images");
+    }
     for name in &tasks {
         let task = crate::list_cmd::find_task(name)?;
         if let Some(v) = &args.variation {
@@ -340,5 +369,6 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         image_size,
         grasp,
         continue_after_success: args.continue_after_success,
+        record,
     })
 }

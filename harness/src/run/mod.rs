@@ -99,7 +99,7 @@ pub fn evaluate(args: RunArgs) -> Result<(), Failure> {
         );
     }
     let began = std::time::Instant::now();
-    let fresh = workers::run_all(&config, &todo, workers, &out.join("episodes.csv"), &done)?;
+    let fresh = workers::run_all(&config, &todo, workers, &out, &done)?;
     let wall = began.elapsed().as_secs_f64();
     let mut records = done;
     records.extend(fresh);

@@ -10,12 +10,12 @@ use std::sync::{mpsc, Arc, Mutex};
 use results::episodes_csv::EpisodeWriter;
 use results::{EpisodeRecord, Status};
 
-use super::config::RunConfig;
+use super::config::{Record, RunConfig};
 use super::output::Adapter;
 use super::plan::PlannedEpisode;
 use crate::failure::Failure;
 use crate::render::Renderer;
-use crate::rollout::{episode_start, rollout, RolloutConfig, RolloutResult};
+use crate::rollout::{episode_start, rollout_recorded, RolloutConfig, RolloutResult};
 use crate::sim::SimConfig;
 
 fn rollout_config(config: &RunConfig, planned: &PlannedEpisode) -> RolloutConfig {
@@ -66,7 +66,9 @@ pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), F
 /// Whether episodes render: cameras are asked for and the policy reads images (the expert and
 /// the baselines do not, so their runs skip the renderer).
 pub fn renders(config: &RunConfig) -> bool {
-    !config.cameras.is_empty() && policy::built_in(&config.policy).is_none_or(|p| p.uses_images())
+    !config.cameras.is_empty()
+        && (config.record.is_some()
+            || policy::built_in(&config.policy).is_none_or(|p| p.uses_images()))
 }
 
 /// Opens a renderer once when the run renders, to fail early with the reason and record the adapter.
@@ -130,6 +132,7 @@ fn record(
         error: result.error.clone().unwrap_or_default(),
         progress: result.progress,
         rejected_actions: result.rejected_actions,
+        recording: String::new(),
         sim_time_s: result.sim_time,
         wall_time_s: result.wall_time,
         policy_hz: rate(result.policy_seconds),
@@ -146,6 +149,7 @@ fn run_one(
     planned: &PlannedEpisode,
     policy: &mut dyn policy::Policy,
     renderer: Option<&mut Renderer>,
+    out: &Path,
 ) -> EpisodeRecord {
     let failed = |message: String| RolloutResult {
         success_once: false,
@@ -179,8 +183,27 @@ fn run_one(
         &episode,
         &rc,
     );
+    let name = recording_name(planned);
+    let partial = out.join("episodes").join(format!("{name}.partial"));
+    let record_to = config.record.map(|_| partial.clone());
+    if record_to.is_some() {
+        if let Err(e) = std::fs::create_dir_all(out.join("episodes")) {
+            let why = format!(
+                "recording: cannot create {}: {e}",
+                out.join("episodes").display()
+            );
+            return record(config, planned, episode.instruction.clone(), &failed(why));
+        }
+    }
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        rollout(&episode, &start, policy, renderer, &rc)
+        rollout_recorded(
+            &episode,
+            &start,
+            policy,
+            renderer,
+            &rc,
+            record_to.as_deref(),
+        )
     }));
     let result = outcome.unwrap_or_else(|panic| {
         let why = panic
@@ -190,7 +213,33 @@ fn run_one(
             .unwrap_or_else(|| "unknown".to_string());
         failed(format!("internal error (a bug, please report it): {why}"))
     });
-    record(config, planned, episode.instruction.clone(), &result)
+    let mut rec = record(config, planned, episode.instruction.clone(), &result);
+    if let Some(mode) = config.record {
+        let keep = mode == Record::Mcap || !result.success_once;
+        if keep && partial.exists() {
+            let path = format!("episodes/{name}");
+            match std::fs::rename(&partial, out.join(&path)) {
+                Ok(()) => rec.recording = path,
+                Err(e) => tracing::warn!("recording {}: {e}", partial.display()),
+            }
+        } else {
+            let _ = std::fs::remove_file(&partial);
+        }
+    }
+    rec
+}
+
+/// `<task>[-<variation>]-r<run>-t<trial>.mcap`.
+fn recording_name(p: &PlannedEpisode) -> String {
+    let variation = if p.variation_name == p.key.variation_index.to_string() {
+        String::new()
+    } else {
+        format!("-{}", p.variation_name)
+    };
+    format!(
+        "{}{variation}-r{}-t{}.mcap",
+        p.key.task, p.key.run, p.key.trial
+    )
 }
 
 /// Runs `todo` on `workers` threads, appending each record to `csv` as it arrives.
@@ -198,9 +247,11 @@ pub fn run_all(
     config: &RunConfig,
     todo: &[PlannedEpisode],
     workers: usize,
-    csv: &Path,
+    out: &Path,
     done: &[EpisodeRecord],
 ) -> Result<Vec<EpisodeRecord>, Failure> {
+    let csv = out.join("episodes.csv");
+    let csv = csv.as_path();
     let mut writer = EpisodeWriter::append(csv).map_err(crate::failure::input)?;
     let queue = Arc::new(Mutex::new(todo.iter().cloned().collect::<VecDeque<_>>()));
     let (send, receive) = mpsc::channel::<EpisodeRecord>();
@@ -223,12 +274,12 @@ pub fn run_all(
                     let next = queue.lock().expect("queue").pop_front();
                     let Some(planned) = next else { break };
                     let mut rec = if renderer.is_none() && rendering {
-                        let mut r = run_one(config, &planned, policy.as_mut(), None);
+                        let mut r = run_one(config, &planned, policy.as_mut(), None, out);
                         r.status = Status::Error;
                         r.error = "this worker could not open a renderer".into();
                         r
                     } else {
-                        run_one(config, &planned, policy.as_mut(), renderer.as_mut())
+                        run_one(config, &planned, policy.as_mut(), renderer.as_mut(), out)
                     };
                     rec.error = rec.error.replace(['\n', '\r'], " ");
                     if send.send(rec).is_err() {

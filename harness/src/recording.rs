@@ -1,0 +1,230 @@
+//! Recording an episode as MCAP ([`results::mcap_log`]): the scene once, then per control step the
+//! cameras, every body's and link's frame, the joints, the action and the task's progress with the
+//! world's state hash (what `harness replay --verify` checks).
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use nalgebra::{Isometry3, Vector3};
+use policy::Observation;
+use rapier3d::prelude::RigidBodyHandle;
+use results::mcap_log::{Calibration, Entity, EpisodeLog, Primitive, StepLog, Transform};
+
+use crate::sim::convert::pose_from_rapier;
+use crate::sim::World;
+
+pub struct Recorder {
+    log: EpisodeLog,
+    /// The frame name of every drawn rigid body.
+    frames: Vec<(RigidBodyHandle, String)>,
+    cameras: Vec<String>,
+    image_size: u32,
+    start_time: f64,
+}
+
+fn transform(pose: &Isometry3<f64>) -> Transform {
+    let t = pose.translation.vector;
+    let q = pose.rotation.quaternion();
+    Transform {
+        translation: [t.x, t.y, t.z],
+        rotation_xyzw: [q.i, q.j, q.k, q.w],
+    }
+}
+
+fn nanos(seconds: f64) -> u64 {
+    (seconds.max(0.0) * 1e9).round() as u64
+}
+
+/// A rapier shape as Foxglove primitives (rapier's cylinders stand along y, Foxglove's along z;
+/// capsules become cylinders as long as the capsule, hulls and meshes their bounding boxes).
+fn primitives(shape: &rapier3d::prelude::SharedShape, local: &Isometry3<f64>) -> Vec<Primitive> {
+    let y_to_z = Isometry3::rotation(Vector3::x() * -std::f64::consts::FRAC_PI_2);
+    if let Some(c) = shape.as_cuboid() {
+        let h = c.half_extents;
+        return vec![Primitive::Cube {
+            pose: transform(local),
+            size: [2.0 * h.x as f64, 2.0 * h.y as f64, 2.0 * h.z as f64],
+        }];
+    }
+    if let Some(b) = shape.as_ball() {
+        return vec![Primitive::Sphere {
+            pose: transform(local),
+            diameter: 2.0 * b.radius as f64,
+        }];
+    }
+    if let Some(c) = shape.as_cylinder() {
+        return vec![Primitive::Cylinder {
+            pose: transform(&(local * y_to_z)),
+            diameter: 2.0 * c.radius as f64,
+            height: 2.0 * c.half_height as f64,
+        }];
+    }
+    if let Some(c) = shape.as_capsule() {
+        let (a, b) = (c.segment.a, c.segment.b);
+        let (a, b) = (
+            Vector3::new(a.x as f64, a.y as f64, a.z as f64),
+            Vector3::new(b.x as f64, b.y as f64, b.z as f64),
+        );
+        let axis = b - a;
+        let length = axis.norm();
+        let rotation = nalgebra::UnitQuaternion::rotation_between(&Vector3::z(), &axis)
+            .unwrap_or_else(|| {
+                nalgebra::UnitQuaternion::from_euler_angles(std::f64::consts::PI, 0.0, 0.0)
+            });
+        let centre = Isometry3::from_parts(((a + b) / 2.0).into(), rotation);
+        return vec![Primitive::Cylinder {
+            pose: transform(&(local * centre)),
+            diameter: 2.0 * c.radius as f64,
+            height: length + 2.0 * c.radius as f64,
+        }];
+    }
+    let aabb = shape.compute_local_aabb();
+    let (lo, hi) = (aabb.mins, aabb.maxs);
+    let centre = Isometry3::translation(
+        ((lo.x + hi.x) / 2.0) as f64,
+        ((lo.y + hi.y) / 2.0) as f64,
+        ((lo.z + hi.z) / 2.0) as f64,
+    );
+    vec![Primitive::Cube {
+        pose: transform(&(local * centre)),
+        size: [
+            (hi.x - lo.x) as f64,
+            (hi.y - lo.y) as f64,
+            (hi.z - lo.z) as f64,
+        ],
+    }]
+}
+
+impl Recorder {
+    /// Opens the file and records the scene as it stands at the start of the episode.
+    pub fn create(
+        path: &Path,
+        world: &World,
+        cameras: &[String],
+        image_size: u32,
+        action_mode: &str,
+    ) -> Result<Recorder, String> {
+        let calibrations: Vec<(String, Calibration)> = cameras
+            .iter()
+            .filter_map(|name| {
+                let view = world.camera_view(name, image_size, image_size)?;
+                let k = view.intrinsics;
+                Some((
+                    name.clone(),
+                    Calibration {
+                        width: k.width,
+                        height: k.height,
+                        fx: k.fx,
+                        fy: k.fy,
+                        cx: k.cx,
+                        cy: k.cy,
+                    },
+                ))
+            })
+            .collect();
+        let mut log = EpisodeLog::create(path, &calibrations, action_mode)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut frames: Vec<(RigidBodyHandle, String)> = Vec::new();
+        let mut entities: Vec<Entity> = Vec::new();
+        for part in world.render_parts() {
+            if part.mark.is_some() {
+                continue;
+            }
+            let index = match frames.iter().position(|(h, _)| *h == part.body) {
+                Some(i) => i,
+                None => {
+                    frames.push((part.body, part.label.clone()));
+                    entities.push(Entity {
+                        frame: part.label.clone(),
+                        color: part.color,
+                        primitives: Vec::new(),
+                    });
+                    frames.len() - 1
+                }
+            };
+            entities[index]
+                .primitives
+                .extend(primitives(&part.shape, &part.local));
+        }
+        log.scene(0, &entities)
+            .map_err(|e| format!("{}: {e}", path.display()))?;
+        Ok(Recorder {
+            log,
+            frames,
+            cameras: cameras.to_vec(),
+            image_size,
+            start_time: world.time(),
+        })
+    }
+
+    /// One control step: the observation the policy acted on, its action, and the world after it.
+    pub fn step(
+        &mut self,
+        observation: &Observation,
+        observed_at: f64,
+        action: &[f64],
+        world: &World,
+        success: bool,
+        progress: Option<f64>,
+        robot_frames: &[(RigidBodyHandle, Isometry3<f64>)],
+    ) -> Result<(), String> {
+        let mut transforms: Vec<(String, String, Transform)> = self
+            .frames
+            .iter()
+            .filter_map(|(handle, name)| {
+                robot_frames
+                    .iter()
+                    .find(|(h, _)| h == handle)
+                    .map(|(_, pose)| ("world".to_string(), name.clone(), transform(pose)))
+            })
+            .collect();
+        for name in &self.cameras {
+            if let Some(view) = world.camera_view(name, self.image_size, self.image_size) {
+                transforms.push((
+                    "world".to_string(),
+                    format!("camera_{name}"),
+                    transform(&view.pose),
+                ));
+            }
+        }
+        let images = observation
+            .images
+            .iter()
+            .map(|image| {
+                crate::render::image::rgb_png(image.width, image.height, &image.rgb)
+                    .map(|png| (image.camera.clone(), png))
+                    .map_err(|e| format!("PNG: {e}"))
+            })
+            .collect::<Result<Vec<_>, String>>()?;
+        let step = StepLog {
+            time_ns: nanos(observed_at - self.start_time),
+            step: observation.step,
+            images,
+            transforms,
+            joint_names: robots::panda::ARM_JOINTS
+                .iter()
+                .map(|s| s.to_string())
+                .collect(),
+            joint_positions: observation.state.joints.to_vec(),
+            joint_velocities: observation.state.joint_velocities.to_vec(),
+            action: action.to_vec(),
+            after_ns: nanos(world.time() - self.start_time),
+            success,
+            progress,
+            state_hash: world.state_hash(),
+        };
+        self.log.step(&step).map_err(|e| e.to_string())
+    }
+
+    /// The poses of every recorded frame now (taken before the action, with the observation).
+    pub fn frame_poses(&self, world: &World) -> Vec<(RigidBodyHandle, Isometry3<f64>)> {
+        self.frames
+            .iter()
+            .map(|(h, _)| (*h, pose_from_rapier(world.physics.bodies[*h].position())))
+            .collect()
+    }
+
+    pub fn finish(self, metadata: BTreeMap<String, String>) -> Result<(), String> {
+        self.log.finish(metadata).map_err(|e| e.to_string())
+    }
+}
