@@ -13,6 +13,12 @@ use results::mcap_log::{Calibration, Entity, EpisodeLog, Primitive, StepLog, Tra
 use crate::sim::convert::pose_from_rapier;
 use crate::sim::World;
 
+/// The world as the policy observed it before an action.
+pub struct Observed {
+    time: f64,
+    frames: Vec<(RigidBodyHandle, Isometry3<f64>)>,
+}
+
 pub struct Recorder {
     log: EpisodeLog,
     /// The frame name of every drawn rigid body.
@@ -157,17 +163,18 @@ impl Recorder {
         })
     }
 
-    /// One control step: the observation the policy acted on, its action, and the world after it.
+    /// One control step: what the policy observed, its action, and the world after it.
     pub fn step(
         &mut self,
+        observed: &Observed,
         observation: &Observation,
-        observed_at: f64,
         action: &[f64],
         world: &World,
-        success: bool,
-        progress: Option<f64>,
-        robot_frames: &[(RigidBodyHandle, Isometry3<f64>)],
+        outcome: (bool, Option<f64>),
     ) -> Result<(), String> {
+        let (success, progress) = outcome;
+        let observed_at = observed.time;
+        let robot_frames = &observed.frames;
         let mut transforms: Vec<(String, String, Transform)> = self
             .frames
             .iter()
@@ -216,12 +223,16 @@ impl Recorder {
         self.log.step(&step).map_err(|e| e.to_string())
     }
 
-    /// The poses of every recorded frame now (taken before the action, with the observation).
-    pub fn frame_poses(&self, world: &World) -> Vec<(RigidBodyHandle, Isometry3<f64>)> {
-        self.frames
-            .iter()
-            .map(|(h, _)| (*h, pose_from_rapier(world.physics.bodies[*h].position())))
-            .collect()
+    /// The time and the poses of every recorded frame now, as the policy observes the world.
+    pub fn observe(&self, world: &World) -> Observed {
+        Observed {
+            time: world.time(),
+            frames: self
+                .frames
+                .iter()
+                .map(|(h, _)| (*h, pose_from_rapier(world.physics.bodies[*h].position())))
+                .collect(),
+        }
     }
 
     pub fn finish(self, metadata: BTreeMap<String, String>) -> Result<(), String> {

@@ -193,9 +193,7 @@ pub fn rollout_recorded(
             Err(e) => return fail(result, format!("policy: {e}")),
         };
         result.policy_seconds += t.elapsed().as_secs_f64();
-        let before = recorder
-            .as_ref()
-            .map(|r| (world.time(), r.frame_poses(&world)));
+        let observed = recorder.as_ref().map(|r| r.observe(&world));
         let t = Instant::now();
         let report = world.act(config.action_mode, &action, &mut succeeded);
         result.physics_seconds += t.elapsed().as_secs_f64();
@@ -208,15 +206,13 @@ pub fn rollout_recorded(
             tracing::trace!("step {}: progress {p:.3}", result.steps);
         }
         let success = all_hold(&episode.success, &world);
-        if let (Some(r), Some((observed_at, frames))) = (recorder.as_mut(), before) {
+        if let (Some(r), Some(observed)) = (recorder.as_mut(), observed) {
             if let Err(e) = r.step(
+                &observed,
                 &observation,
-                observed_at,
                 &action,
                 &world,
-                success,
-                result.progress,
-                &frames,
+                (success, result.progress),
             ) {
                 return fail(result, format!("recording: {e}"));
             }
