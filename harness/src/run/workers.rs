@@ -286,6 +286,10 @@ pub fn run_all(
                         break;
                     }
                 }
+                // The process ends with the run: leave the device to the OS rather than tear it
+                // down here. Mesa's GL driver crashed once here ("double free") while a worker
+                // destroyed its context under load; nothing is lost by not destroying it.
+                std::mem::forget(renderer);
             });
         }
         drop(send);
