@@ -50,6 +50,9 @@ pub enum Command {
     Merge(crate::run::merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
     Replay(crate::replay_cmd::ReplayArgs),
+    /// A self-contained HTML page for a run folder: success per task with intervals, speed, and
+    /// every episode with its recording and video.
+    Report(crate::report_cmd::ReportArgs),
 }
 
 pub use crate::run::config::RunArgs;
@@ -64,6 +67,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Run(args)) => crate::run::evaluate(*args),
         Some(Command::Merge(args)) => crate::run::merge::merge(args),
         Some(Command::Replay(args)) => crate::replay_cmd::replay(args),
+        Some(Command::Report(args)) => crate::report_cmd::report(args),
         None => crate::run::evaluate(cli.run),
     }
 }

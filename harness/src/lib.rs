@@ -14,6 +14,7 @@ pub mod recording;
 pub mod render;
 pub mod render_cmd;
 pub mod replay_cmd;
+pub mod report_cmd;
 pub mod robot_cmd;
 pub mod rollout;
 pub mod run;

@@ -239,3 +239,57 @@ impl Recorder {
         self.log.finish(metadata).map_err(|e| e.to_string())
     }
 }
+
+/// An animated GIF of the episode: the cameras side by side, one frame per action.
+pub struct VideoRecorder {
+    encoder: gif::Encoder<std::io::BufWriter<std::fs::File>>,
+    width: u16,
+    height: u16,
+    /// Frame delay in hundredths of a second.
+    delay: u16,
+}
+
+impl VideoRecorder {
+    /// `seconds_per_frame`: how long each action's frame shows (the control period, or longer for
+    /// keyframe actions, which take many).
+    pub fn create(
+        path: &Path,
+        cameras: usize,
+        image_size: u32,
+        seconds_per_frame: f64,
+    ) -> Result<VideoRecorder, String> {
+        let width = u16::try_from(image_size as usize * cameras.max(1))
+            .map_err(|_| "the video would be wider than a GIF allows".to_string())?;
+        let height = u16::try_from(image_size).map_err(|_| "image too large for a GIF")?;
+        let file = std::fs::File::create(path).map_err(|e| format!("{}: {e}", path.display()))?;
+        let mut encoder = gif::Encoder::new(std::io::BufWriter::new(file), width, height, &[])
+            .map_err(|e| e.to_string())?;
+        encoder
+            .set_repeat(gif::Repeat::Infinite)
+            .map_err(|e| e.to_string())?;
+        Ok(VideoRecorder {
+            encoder,
+            width,
+            height,
+            delay: ((seconds_per_frame * 100.0).round() as u16).max(2),
+        })
+    }
+
+    pub fn frame(&mut self, images: &[policy::Image]) -> Result<(), String> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let mut rgb = vec![0u8; w * h * 3];
+        let mut x0 = 0;
+        for image in images {
+            let iw = image.width as usize;
+            for y in 0..(image.height as usize).min(h) {
+                let row = &image.rgb[y * iw * 3..(y + 1) * iw * 3];
+                let end = ((x0 + iw).min(w) - x0) * 3;
+                rgb[(y * w + x0) * 3..(y * w + x0) * 3 + end].copy_from_slice(&row[..end]);
+            }
+            x0 += iw;
+        }
+        let mut frame = gif::Frame::from_rgb_speed(self.width, self.height, &rgb, 10);
+        frame.delay = self.delay;
+        self.encoder.write_frame(&frame).map_err(|e| e.to_string())
+    }
+}

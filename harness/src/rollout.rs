@@ -79,19 +79,37 @@ pub fn rollout(
     renderer: Option<&mut Renderer>,
     config: &RolloutConfig,
 ) -> RolloutResult {
-    rollout_recorded(episode, start, policy, renderer, config, None)
+    rollout_recorded(
+        episode,
+        start,
+        policy,
+        renderer,
+        config,
+        &Recording::default(),
+    )
 }
 
-/// [`rollout`], recording the episode as MCAP to `record` when given (the cameras are then rendered
-/// whatever the policy reads).
+/// Where an episode is recorded to.
+#[derive(Debug, Clone, Default)]
+pub struct Recording {
+    /// An MCAP file for Foxglove.
+    pub mcap: Option<std::path::PathBuf>,
+    /// An animated GIF of the cameras.
+    pub video: Option<std::path::PathBuf>,
+}
+
+/// [`rollout`], recording the episode as asked (the cameras are then rendered whatever the policy
+/// reads).
 pub fn rollout_recorded(
     episode: &Episode,
     start: &EpisodeStart,
     policy: &mut dyn Policy,
     mut renderer: Option<&mut Renderer>,
     config: &RolloutConfig,
-    record: Option<&std::path::Path>,
+    recording: &Recording,
 ) -> RolloutResult {
+    let record = recording.mcap.as_deref();
+    let recording_any = recording.mcap.is_some() || recording.video.is_some();
     let began = Instant::now();
     let mut result = RolloutResult {
         success_once: false,
@@ -133,7 +151,7 @@ pub fn rollout_recorded(
         })
         .collect();
     // A policy that does not read images gets none: nothing is rendered for it.
-    if cameras.is_empty() || !(policy.uses_images() || config.force_render || record.is_some()) {
+    if cameras.is_empty() || !(policy.uses_images() || config.force_render || recording_any) {
         renderer = None;
     }
     if let Some(r) = renderer.as_deref_mut() {
@@ -163,6 +181,25 @@ pub fn rollout_recorded(
             Err(e) => return fail(result, format!("recording: {e}")),
         },
         None => None,
+    };
+    let mut video = match &recording.video {
+        Some(path) if !recorded_cameras.is_empty() => {
+            let per_frame = if config.action_mode == ActionMode::EePose {
+                0.5
+            } else {
+                config.sim.control_dt()
+            };
+            match crate::recording::VideoRecorder::create(
+                path,
+                recorded_cameras.len(),
+                config.image_size,
+                per_frame,
+            ) {
+                Ok(v) => Some(v),
+                Err(e) => return fail(result, format!("video: {e}")),
+            }
+        }
+        _ => None,
     };
     let mut succeeded = |w: &World| all_hold(&episode.success, w);
     while result.steps < config.max_steps {
@@ -194,6 +231,11 @@ pub fn rollout_recorded(
         };
         result.policy_seconds += t.elapsed().as_secs_f64();
         let observed = recorder.as_ref().map(|r| r.observe(&world));
+        if let Some(v) = video.as_mut() {
+            if let Err(e) = v.frame(&observation.images) {
+                return fail(result, format!("video: {e}"));
+            }
+        }
         let t = Instant::now();
         let report = world.act(config.action_mode, &action, &mut succeeded);
         result.physics_seconds += t.elapsed().as_secs_f64();

@@ -66,6 +66,9 @@ pub struct EpisodeRecord {
     /// The episode's MCAP file, relative to the run folder; empty when not recorded.
     #[serde(default)]
     pub recording: String,
+    /// The episode's GIF (the outcome in its name), relative to the run folder; empty when none.
+    #[serde(default)]
+    pub video: String,
     /// Simulated seconds of the episode (after the scene settled).
     pub sim_time_s: f64,
     // Timing: wall-clock figures of this machine, the only columns that differ between equal runs.

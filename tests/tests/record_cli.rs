@@ -106,6 +106,25 @@ fn a_recorded_episode_reads_back_reproduces_and_replays() {
     assert_eq!(recorded.metadata["task"], "unplug_charger");
     assert_eq!(recorded.metadata["success_once"], "true");
 
+    // A crash mid-episode: the chunks written so far still read (every step closes one).
+    let cut = &bytes[..bytes.len() * 6 / 10];
+    let mut survived = 0;
+    for message in
+        mcap::MessageStream::new_with_options(cut, mcap::read::Options::IgnoreEndMagic.into())
+            .unwrap()
+    {
+        match message {
+            Ok(m) => {
+                survived += (m.channel.topic == "/policy/action") as usize;
+            }
+            Err(_) => break,
+        }
+    }
+    assert!(
+        survived > steps / 3 && survived < steps,
+        "{survived} of {steps} actions readable from 60% of the file"
+    );
+
     let replay = harness(&["replay", file.to_str().unwrap(), "--verify"]);
     assert!(replay.status.success(), "{}", stderr(&replay));
     assert!(
@@ -162,4 +181,83 @@ fn record_failures_keeps_only_the_episodes_that_failed() {
     let recorded = results::mcap_log::read(&std::fs::read(file).unwrap()).unwrap();
     assert_eq!(recorded.metadata["success_once"], "false");
     assert_eq!(recorded.actions.len(), 20);
+}
+
+#[test]
+fn videos_and_the_report_page_show_each_episode() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    record(&out, &["--record", "mcap,video"]);
+    let (records, _) = results::episodes_csv::read(&out.join("episodes.csv")).unwrap();
+    let r = &records[0];
+    assert!(r.video.ends_with("-success.gif"), "{}", r.video);
+    let file = std::fs::File::open(out.join(&r.video)).unwrap();
+    let mut options = gif::DecodeOptions::new();
+    options.set_color_output(gif::ColorOutput::RGBA);
+    let mut decoder = options.read_info(file).unwrap();
+    assert_eq!(
+        (decoder.width(), decoder.height()),
+        (128, 64),
+        "front and wrist side by side"
+    );
+    let mut frames = 0;
+    while decoder.read_next_frame().unwrap().is_some() {
+        frames += 1;
+    }
+    assert_eq!(frames, r.steps, "one frame per action");
+
+    let output = harness(&["report", out.to_str().unwrap()]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let page = out.join("report.html");
+    let html = std::fs::read_to_string(&page).unwrap();
+    for needle in [
+        "unplug_charger",
+        "Wilson 95%",
+        &r.video,
+        &r.recording,
+        "overall",
+    ] {
+        assert!(html.contains(needle), "the report lacks {needle}");
+    }
+    assert!(
+        !html.contains("<script"),
+        "the page is meant to need no scripts"
+    );
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "no network"
+    );
+
+    // Headless Chromium (CI installs Debian's package and names it): the page loads without
+    // console errors and renders to a screenshot.
+    match std::env::var("HARNESS_CHROMIUM") {
+        Ok(chromium) => {
+            let shot = tmp.path().join("report.png");
+            let run = std::process::Command::new(chromium)
+                .args([
+                    "--headless",
+                    "--no-sandbox",
+                    "--disable-gpu",
+                    "--enable-logging=stderr",
+                    "--v=0",
+                    "--window-size=1280,800",
+                    &format!("--screenshot={}", shot.display()),
+                    &format!("file://{}", page.display()),
+                ])
+                .output()
+                .unwrap();
+            let log = String::from_utf8_lossy(&run.stderr);
+            assert!(run.status.success(), "chromium failed: {log}");
+            let console: Vec<&str> = log
+                .lines()
+                .filter(|l| l.contains("CONSOLE") || l.contains("Uncaught"))
+                .collect();
+            assert!(console.is_empty(), "console messages: {console:?}");
+            assert!(
+                std::fs::metadata(&shot).unwrap().len() > 1000,
+                "no screenshot"
+            );
+        }
+        Err(_) => eprintln!("HARNESS_CHROMIUM not set: the browser check is skipped (CI sets it)"),
+    }
 }

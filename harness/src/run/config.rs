@@ -61,8 +61,9 @@ pub struct RunArgs {
     #[arg(long)]
     #[serde(default)]
     pub continue_after_success: bool,
-    /// Record episodes as MCAP files for Foxglove under DIR/episodes/: `mcap` (every episode) or
-    /// `failures` (only episodes that did not succeed). Recording renders the cameras.
+    /// Record episodes under DIR/episodes/, comma-separated: `mcap` (MCAP files for Foxglove),
+    /// `video` (animated GIFs of the cameras), `failures` (only episodes that did not succeed;
+    /// alone it means mcap of failures). Recording renders the cameras.
     #[arg(long, value_name = "WHAT")]
     pub record: Option<String>,
     /// Where the results go [default: runs/<utc-time>-<tasks>-<policy>/].
@@ -101,16 +102,17 @@ pub struct RunConfig {
     pub image_size: u32,
     pub grasp: GraspMode,
     pub continue_after_success: bool,
-    /// MCAP recording of every episode, or of failures only.
+    /// What is recorded of each episode.
     #[serde(default)]
     pub record: Option<Record>,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "snake_case")]
-pub enum Record {
-    Mcap,
-    Failures,
+pub struct Record {
+    pub mcap: bool,
+    pub video: bool,
+    /// Keep the recordings of failed episodes only.
+    pub failures_only: bool,
 }
 
 /// A slice of the episodes: those whose index in the full plan is `index` modulo `count`.
@@ -322,12 +324,28 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     let grasp = parse_grasp(args.grasp.as_deref().unwrap_or("attach"))?;
     let record = match args.record.as_deref() {
         None => None,
-        Some("mcap") => Some(Record::Mcap),
-        Some("failures") => Some(Record::Failures),
-        Some(other) => {
-            return Err(Failure::Input(format!(
-                "--record '{other}': use mcap (every episode) or failures"
-            )))
+        Some(list) => {
+            let mut r = Record {
+                mcap: false,
+                video: false,
+                failures_only: false,
+            };
+            for item in list.split(',').map(str::trim) {
+                match item {
+                    "mcap" => r.mcap = true,
+                    "video" => r.video = true,
+                    "failures" => r.failures_only = true,
+                    other => {
+                        return Err(Failure::Input(format!(
+                            "--record '{other}': use mcap, video and/or failures (comma-separated)"
+                        )))
+                    }
+                }
+            }
+            if !r.mcap && !r.video {
+                r.mcap = true;
+            }
+            Some(r)
         }
     };
     if record.is_some() && cameras.is_empty() {

@@ -10,7 +10,7 @@ use std::sync::{mpsc, Arc, Mutex};
 use results::episodes_csv::EpisodeWriter;
 use results::{EpisodeRecord, Status};
 
-use super::config::{Record, RunConfig};
+use super::config::RunConfig;
 use super::output::Adapter;
 use super::plan::PlannedEpisode;
 use crate::failure::Failure;
@@ -133,6 +133,7 @@ fn record(
         progress: result.progress,
         rejected_actions: result.rejected_actions,
         recording: String::new(),
+        video: String::new(),
         sim_time_s: result.sim_time,
         wall_time_s: result.wall_time,
         policy_hz: rate(result.policy_seconds),
@@ -184,9 +185,17 @@ fn run_one(
         &rc,
     );
     let name = recording_name(planned);
-    let partial = out.join("episodes").join(format!("{name}.partial"));
-    let record_to = config.record.map(|_| partial.clone());
-    if record_to.is_some() {
+    let dir = out.join("episodes");
+    let partial = dir.join(format!("{name}.mcap.partial"));
+    let video_partial = dir.join(format!("{name}.gif.partial"));
+    let recording = crate::rollout::Recording {
+        mcap: config.record.filter(|r| r.mcap).map(|_| partial.clone()),
+        video: config
+            .record
+            .filter(|r| r.video)
+            .map(|_| video_partial.clone()),
+    };
+    if config.record.is_some() {
         if let Err(e) = std::fs::create_dir_all(out.join("episodes")) {
             let why = format!(
                 "recording: cannot create {}: {e}",
@@ -196,14 +205,7 @@ fn run_one(
         }
     }
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        rollout_recorded(
-            &episode,
-            &start,
-            policy,
-            renderer,
-            &rc,
-            record_to.as_deref(),
-        )
+        rollout_recorded(&episode, &start, policy, renderer, &rc, &recording)
     }));
     let result = outcome.unwrap_or_else(|panic| {
         let why = panic
@@ -215,31 +217,45 @@ fn run_one(
     });
     let mut rec = record(config, planned, episode.instruction.clone(), &result);
     if let Some(mode) = config.record {
-        let keep = mode == Record::Mcap || !result.success_once;
-        if keep && partial.exists() {
-            let path = format!("episodes/{name}");
-            match std::fs::rename(&partial, out.join(&path)) {
-                Ok(()) => rec.recording = path,
-                Err(e) => tracing::warn!("recording {}: {e}", partial.display()),
-            }
+        let keep = !mode.failures_only || !result.success_once;
+        let outcome = if result.success_once {
+            "success"
         } else {
-            let _ = std::fs::remove_file(&partial);
+            "failure"
+        };
+        for (partial, file, column) in [
+            (
+                &partial,
+                format!("episodes/{name}.mcap"),
+                &mut rec.recording,
+            ),
+            (
+                &video_partial,
+                format!("episodes/{name}-{outcome}.gif"),
+                &mut rec.video,
+            ),
+        ] {
+            if keep && partial.exists() {
+                match std::fs::rename(partial, out.join(&file)) {
+                    Ok(()) => *column = file,
+                    Err(e) => tracing::warn!("recording {}: {e}", partial.display()),
+                }
+            } else {
+                let _ = std::fs::remove_file(partial);
+            }
         }
     }
     rec
 }
 
-/// `<task>[-<variation>]-r<run>-t<trial>.mcap`.
+/// `<task>[-<variation>]-r<run>-t<trial>`.
 fn recording_name(p: &PlannedEpisode) -> String {
     let variation = if p.variation_name == p.key.variation_index.to_string() {
         String::new()
     } else {
         format!("-{}", p.variation_name)
     };
-    format!(
-        "{}{variation}-r{}-t{}.mcap",
-        p.key.task, p.key.run, p.key.trial
-    )
+    format!("{}{variation}-r{}-t{}", p.key.task, p.key.run, p.key.trial)
 }
 
 /// Runs `todo` on `workers` threads, appending each record to `csv` as it arrives.
