@@ -96,6 +96,8 @@ pub struct Recording {
     pub mcap: Option<std::path::PathBuf>,
     /// An animated GIF of the cameras.
     pub video: Option<std::path::PathBuf>,
+    /// The policy's checkpoint hash, for the MCAP metadata (empty for policies without one).
+    pub checkpoint_hash: String,
 }
 
 /// [`rollout`], recording the episode as asked (the cameras are then rendered whatever the policy
@@ -278,7 +280,8 @@ pub fn rollout_recorded(
     result.control_steps =
         ((world.physics_steps() - settled_steps) as usize) / world.config.substeps();
     if let Some(r) = recorder {
-        let metadata = recording_metadata(start, policy.name(), config, &result);
+        let mut metadata = recording_metadata(start, policy.name(), config, &result);
+        metadata.insert("checkpoint_hash".into(), recording.checkpoint_hash.clone());
         if let Err(e) = r.finish(metadata) {
             return fail(result, format!("recording: {e}"));
         }

@@ -98,6 +98,7 @@ fn a_recorded_episode_reads_back_reproduces_and_replays() {
         "seed",
         "instruction",
         "policy",
+        "checkpoint_hash",
         "success_once",
         "status",
     ] {

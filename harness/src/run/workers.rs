@@ -194,6 +194,7 @@ fn run_one(
             .record
             .filter(|r| r.video)
             .map(|_| video_partial.clone()),
+        checkpoint_hash: config.checkpoint_hash.clone(),
     };
     if config.record.is_some() {
         if let Err(e) = std::fs::create_dir_all(out.join("episodes")) {

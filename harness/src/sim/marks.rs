@@ -6,7 +6,7 @@ use nalgebra::{Isometry3, Point3};
 use rapier3d::prelude::*;
 
 use super::convert::pose_from_rapier;
-use super::world::{SimError, World};
+use super::world::{RenderPart, SimError, World, SCENE_SEGMENT_BASE};
 
 /// The face must be within this angle of facing the surface straight on.
 const MAX_FACE_TILT_COS: f64 = 0.94; // 20 degrees
@@ -131,5 +131,40 @@ impl World {
         self.marks
             .get(set)
             .is_some_and(|m| !m.removed.get(cell).copied().unwrap_or(true))
+    }
+}
+
+/// How far drawn marks stand off their surface (m): enough to win the depth test, too thin to see.
+const MARK_THICKNESS: f32 = 0.0008;
+
+impl World {
+    /// Mark cells to draw: thin squares just above the surface, with the surface's segmentation id.
+    pub(crate) fn mark_render_parts(&self) -> Vec<RenderPart> {
+        let mut parts = Vec::new();
+        for (k, marks) in self.marks.iter().enumerate() {
+            let half = (marks.cell_size / 2.0) as f32;
+            let shape = SharedShape::cuboid(half, half, MARK_THICKNESS / 2.0);
+            let segment = self
+                .bodies
+                .iter()
+                .position(|b| b.handle == marks.surface)
+                .map_or(0, |j| SCENE_SEGMENT_BASE + j as u32);
+            for (i, cell) in marks.cells.iter().enumerate() {
+                parts.push(RenderPart {
+                    body: marks.surface,
+                    shape: shape.clone(),
+                    local: Isometry3::translation(
+                        cell.x,
+                        cell.y,
+                        cell.z + MARK_THICKNESS as f64 / 2.0,
+                    ),
+                    color: marks.color,
+                    segment,
+                    label: marks.name.clone(),
+                    mark: Some((k, i)),
+                });
+            }
+        }
+        parts
     }
 }

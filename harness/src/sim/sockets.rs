@@ -3,7 +3,8 @@
 
 use rapier3d::prelude::*;
 
-use super::world::World;
+use super::world::{SimError, World};
+use tasks::ObjectJointKind;
 
 /// Damping of the detent spring (N*s/m): enough to stop the plug ringing in its seat.
 const DETENT_DAMPING: f32 = 2.0;
@@ -59,4 +60,24 @@ impl World {
             };
         }
     }
+}
+
+/// A socket only on a prismatic joint, with positive travels and force.
+pub(crate) fn validate(joint: &tasks::ObjectJoint, socket: &tasks::Socket) -> Result<(), SimError> {
+    let invalid = |m: String| SimError::InvalidScene(format!("joint '{}': {m}", joint.name));
+    if joint.kind != ObjectJointKind::Prismatic {
+        return Err(invalid(
+            "only a prismatic joint can be a plug in a socket".into(),
+        ));
+    }
+    for (what, v) in [
+        ("engaged travel", socket.engaged_travel),
+        ("detent travel", socket.detent_travel),
+        ("detent force", socket.detent_force),
+    ] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(invalid(format!("socket {what} must be > 0, got {v}")));
+        }
+    }
+    Ok(())
 }

@@ -86,28 +86,6 @@ pub struct RenderPart {
     pub mark: Option<(usize, usize)>,
 }
 
-/// How far drawn marks stand off their surface (m): enough to win the depth test, too thin to see.
-const MARK_THICKNESS: f32 = 0.0008;
-
-fn validate_socket(joint: &tasks::ObjectJoint, socket: &tasks::Socket) -> Result<(), SimError> {
-    let invalid = |m: String| SimError::InvalidScene(format!("joint '{}': {m}", joint.name));
-    if joint.kind != ObjectJointKind::Prismatic {
-        return Err(invalid(
-            "only a prismatic joint can be a plug in a socket".into(),
-        ));
-    }
-    for (what, v) in [
-        ("engaged travel", socket.engaged_travel),
-        ("detent travel", socket.detent_travel),
-        ("detent force", socket.detent_force),
-    ] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(invalid(format!("socket {what} must be > 0, got {v}")));
-        }
-    }
-    Ok(())
-}
-
 /// Segmentation ids: robot link `i` is `1 + i`; scene body `j` is `SCENE_SEGMENT_BASE + j`.
 pub const SCENE_SEGMENT_BASE: u32 = 64;
 
@@ -223,7 +201,7 @@ impl World {
             mb.forward_kinematics(&physics.bodies, true);
             mb.update_rigid_bodies(&mut physics.bodies, false);
             if let Some(socket) = joint.socket {
-                validate_socket(joint, &socket)?;
+                super::sockets::validate(joint, &socket)?;
                 sockets.push(super::sockets::SocketState {
                     joint: joints.len(),
                     seat: joint.limits[0],
@@ -515,31 +493,7 @@ impl World {
                 });
             }
         }
-        // Mark cells: thin squares just above the surface, labelled with the surface they are on.
-        for (k, marks) in self.marks.iter().enumerate() {
-            let half = (marks.cell_size / 2.0) as f32;
-            let shape = SharedShape::cuboid(half, half, MARK_THICKNESS / 2.0);
-            let segment = self
-                .bodies
-                .iter()
-                .position(|b| b.handle == marks.surface)
-                .map_or(0, |j| SCENE_SEGMENT_BASE + j as u32);
-            for (i, cell) in marks.cells.iter().enumerate() {
-                parts.push(RenderPart {
-                    body: marks.surface,
-                    shape: shape.clone(),
-                    local: Isometry3::translation(
-                        cell.x,
-                        cell.y,
-                        cell.z + MARK_THICKNESS as f64 / 2.0,
-                    ),
-                    color: marks.color,
-                    segment,
-                    label: marks.name.clone(),
-                    mark: Some((k, i)),
-                });
-            }
-        }
+        parts.extend(self.mark_render_parts());
         parts
     }
 
