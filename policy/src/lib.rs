@@ -9,6 +9,7 @@
 pub mod action;
 pub mod baselines;
 pub mod expert;
+pub mod mind;
 pub mod observation;
 pub mod policy;
 
