@@ -68,10 +68,7 @@ pub fn bench_episode(args: &EpisodeBenchArgs) -> Result<(), Failure> {
         args.tasks.clone()
     };
     let names = crate::run::config::expand_tasks(&names)?;
-    let cameras: Vec<String> = match args.cameras.as_str() {
-        "none" | "" => Vec::new(),
-        list => list.split(',').map(|c| c.trim().to_string()).collect(),
-    };
+    let cameras = crate::run::config::parse_cameras(&args.cameras);
     let mut renderer = if cameras.is_empty() {
         None
     } else {

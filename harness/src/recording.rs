@@ -16,7 +16,8 @@ use crate::sim::World;
 /// The world as the policy observed it before an action.
 pub struct Observed {
     time: f64,
-    frames: Vec<(RigidBodyHandle, Isometry3<f64>)>,
+    /// The poses of `Recorder::frames`, in their order.
+    frames: Vec<Isometry3<f64>>,
 }
 
 pub struct Recorder {
@@ -174,16 +175,13 @@ impl Recorder {
     ) -> Result<(), String> {
         let (success, progress) = outcome;
         let observed_at = observed.time;
-        let robot_frames = &observed.frames;
+        let poses = &observed.frames;
+        // `observe` took the poses in the order of `self.frames`.
         let mut transforms: Vec<(String, String, Transform)> = self
             .frames
             .iter()
-            .filter_map(|(handle, name)| {
-                robot_frames
-                    .iter()
-                    .find(|(h, _)| h == handle)
-                    .map(|(_, pose)| ("world".to_string(), name.clone(), transform(pose)))
-            })
+            .zip(poses)
+            .map(|((_, name), pose)| ("world".to_string(), name.clone(), transform(pose)))
             .collect();
         for name in &self.cameras {
             if let Some(view) = world.camera_view(name, self.image_size, self.image_size) {
@@ -230,7 +228,7 @@ impl Recorder {
             frames: self
                 .frames
                 .iter()
-                .map(|(h, _)| (*h, pose_from_rapier(world.physics.bodies[*h].position())))
+                .map(|(h, _)| pose_from_rapier(world.physics.bodies[*h].position()))
                 .collect(),
         }
     }

@@ -89,7 +89,8 @@ fn rate(episodes: &[&EpisodeRecord]) -> f64 {
 }
 
 impl Summary {
-    /// Rows per (task, variation) in the order first seen in `tasks_in_order`, then the overall row.
+    /// Rows per (task, variation) in the order they first appear in `records` (the runner passes
+    /// them in plan order), then the overall row.
     pub fn of(records: &[EpisodeRecord]) -> Summary {
         let mut groups: BTreeMap<(String, usize), Vec<&EpisodeRecord>> = BTreeMap::new();
         let mut order: Vec<(String, usize)> = Vec::new();
@@ -100,12 +101,6 @@ impl Summary {
             }
             groups.entry(key).or_default().push(r);
         }
-        order.sort_by_key(|(task, v)| {
-            (
-                records.iter().position(|r| &r.task == task).unwrap_or(0),
-                *v,
-            )
-        });
         let runs: Vec<usize> = {
             let mut runs: Vec<usize> = records.iter().map(|r| r.run).collect();
             runs.sort_unstable();

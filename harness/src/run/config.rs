@@ -253,6 +253,14 @@ pub fn parse_action_mode(name: &str) -> Result<ActionMode, Failure> {
         })
 }
 
+/// A `--cameras` list: comma-separated names, or `none`.
+pub fn parse_cameras(list: &str) -> Vec<String> {
+    match list.trim() {
+        "none" | "" => Vec::new(),
+        list => list.split(',').map(|c| c.trim().to_string()).collect(),
+    }
+}
+
 pub fn parse_grasp(name: &str) -> Result<GraspMode, Failure> {
     match name {
         "attach" => Ok(GraspMode::Attach),
@@ -310,11 +318,7 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         .as_deref()
         .map(parse_action_mode)
         .transpose()?;
-    let cameras: Vec<String> = match args.cameras.as_deref() {
-        None => vec!["front".to_string(), "wrist".to_string()],
-        Some("none") | Some("") => Vec::new(),
-        Some(list) => list.split(',').map(|c| c.trim().to_string()).collect(),
-    };
+    let cameras = parse_cameras(args.cameras.as_deref().unwrap_or("front,wrist"));
     let image_size = args.image_size.unwrap_or(128);
     if image_size == 0 || image_size > 2048 {
         return Err(Failure::Input(format!(

@@ -30,7 +30,7 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
     for dir in &args.dirs {
         let file = output::load(dir)?;
         if let Some(f) = &first {
-            if !super::same_experiment(&f.config, &file.config) {
+            if f.config != file.config {
                 return Err(Failure::Input(format!(
                     "{} and {} are different runs: their settings differ ({})",
                     args.dirs[0].display(),

@@ -166,8 +166,3 @@ pub fn write_summary(dir: &Path, records: &[EpisodeRecord]) -> Result<Summary, F
         .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))?;
     Ok(summary)
 }
-
-/// The settings that must match for two folders to be parts of one run.
-pub fn same_experiment(a: &RunConfig, b: &RunConfig) -> bool {
-    a == b
-}

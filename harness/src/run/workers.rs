@@ -196,15 +196,6 @@ fn run_one(
             .map(|_| video_partial.clone()),
         checkpoint_hash: config.checkpoint_hash.clone(),
     };
-    if config.record.is_some() {
-        if let Err(e) = std::fs::create_dir_all(out.join("episodes")) {
-            let why = format!(
-                "recording: cannot create {}: {e}",
-                out.join("episodes").display()
-            );
-            return record(config, planned, episode.instruction.clone(), &failed(why));
-        }
-    }
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         rollout_recorded(&episode, &start, policy, renderer, &rc, &recording)
     }));
@@ -267,9 +258,14 @@ pub fn run_all(
     out: &Path,
     done: &[EpisodeRecord],
 ) -> Result<Vec<EpisodeRecord>, Failure> {
-    let csv = out.join("episodes.csv");
-    let csv = csv.as_path();
-    let mut writer = EpisodeWriter::append(csv).map_err(crate::failure::input)?;
+    if config.record.is_some() {
+        let dir = out.join("episodes");
+        std::fs::create_dir_all(&dir).map_err(|e| {
+            Failure::Input(format!("--record: cannot create {}: {e}", dir.display()))
+        })?;
+    }
+    let mut writer =
+        EpisodeWriter::append(&out.join("episodes.csv")).map_err(crate::failure::input)?;
     let queue = Arc::new(Mutex::new(todo.iter().cloned().collect::<VecDeque<_>>()));
     let (send, receive) = mpsc::channel::<EpisodeRecord>();
     let mut progress = Progress::new(todo.len(), done);
