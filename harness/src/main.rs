@@ -12,6 +12,18 @@ fn main() -> ExitCode {
         // SAFETY: single-threaded here, at the top of main.
         unsafe { std::env::set_var("NODEVICE_SELECT", "1") };
     }
+    // Mesa 22's multi-file shader disk cache keeps a shared, memory-mapped index that concurrent
+    // processes update without a lock, and writes entries from a helper thread that can still be
+    // running at exit. Twice a recording run (three harness processes at once, a fresh cache)
+    // ended in a heap-corruption abort after its work was done; the cache is the likeliest cause
+    // and saves only a few milliseconds of shader compilation per process, so it is off unless
+    // asked for.
+    if std::env::var_os("MESA_SHADER_CACHE_DISABLE").is_none()
+        && std::env::var_os("MESA_GLSL_CACHE_DISABLE").is_none()
+    {
+        // SAFETY: single-threaded here, at the top of main.
+        unsafe { std::env::set_var("MESA_SHADER_CACHE_DISABLE", "true") };
+    }
     let cli = harness::cli::Cli::parse();
     harness::logging::init(cli.verbose);
     match harness::cli::run(cli) {
