@@ -44,4 +44,10 @@ pub trait Policy: Send {
     fn uses_images(&self) -> bool {
         true
     }
+    /// What the policy reports about the episode so far (`key=value` pairs separated by spaces),
+    /// recorded in episodes.csv's `policy_notes` column; MinD gives its stage timings and the
+    /// latent's age there.
+    fn notes(&self) -> String {
+        String::new()
+    }
 }

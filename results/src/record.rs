@@ -69,6 +69,10 @@ pub struct EpisodeRecord {
     /// The episode's GIF (the outcome in its name), relative to the run folder; empty when none.
     #[serde(default)]
     pub video: String,
+    /// What the policy reports of the episode (`key=value` pairs): MinD's stage timings, the
+    /// latent's age, random weights, the intervention. Empty for policies with nothing to say.
+    #[serde(default)]
+    pub policy_notes: String,
     /// Simulated seconds of the episode (after the scene settled).
     pub sim_time_s: f64,
     // Timing: wall-clock figures of this machine, the only columns that differ between equal runs.

@@ -39,6 +39,10 @@ pub struct SummaryRow {
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// The policies the episodes ran (as results name them: `mind-tiny (random init)` says that
+    /// the weights were random).
+    #[serde(default)]
+    pub policies: Vec<String>,
     pub rows: Vec<SummaryRow>,
 }
 
@@ -131,7 +135,13 @@ impl Summary {
             .map(|rates| rates.iter().sum::<f64>() / rates.len() as f64)
             .collect();
         rows.push(row("overall", "", &all, overall_runs));
-        Summary { rows }
+        let mut policies: Vec<String> = Vec::new();
+        for r in records {
+            if !policies.contains(&r.policy) {
+                policies.push(r.policy.clone());
+            }
+        }
+        Summary { policies, rows }
     }
 
     pub fn to_csv(&self) -> String {
@@ -182,10 +192,14 @@ impl Summary {
 
     /// A plain-text table for the terminal.
     pub fn to_table(&self) -> String {
-        let mut lines = vec![format!(
+        let mut lines = Vec::new();
+        if !self.policies.is_empty() {
+            lines.push(format!("policy: {}", self.policies.join(", ")));
+        }
+        lines.push(format!(
             "{:<38} {:>4} {:>5}  {:<22} {:<15} {:>9} {:>9}",
             "task", "n", "succ", "rate [95% CI]", "runs mean+-std", "loop Hz", "policy Hz"
-        )];
+        ));
         for r in &self.rows {
             let name = if r.variation.is_empty() || r.variation == "0" {
                 r.task.clone()

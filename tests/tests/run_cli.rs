@@ -224,6 +224,7 @@ fn bad_input_is_a_clear_error_with_a_non_zero_exit() {
     let unknown_key = path(&tmp, "unknown.toml");
     std::fs::write(&unknown_key, "trails = 3\n").unwrap();
     let nowhere = path(&tmp, "nowhere");
+    let nowhere_s = nowhere.to_str().unwrap();
     let foreign = path(&tmp, "foreign");
     std::fs::create_dir_all(&foreign).unwrap();
     std::fs::write(foreign.join("run.json"), "{\"hello\": 1}").unwrap();
@@ -240,8 +241,70 @@ fn bad_input_is_a_clear_error_with_a_non_zero_exit() {
         ),
         (
             vec!["--task", "close_box", "--policy", "mind", "--out", o],
+            2,
+            "--random-init",
+        ),
+        (
+            vec![
+                "--task",
+                "close_box",
+                "--policy",
+                "mind",
+                "--checkpoint",
+                nowhere_s,
+                "--out",
+                o,
+            ],
+            2,
+            "config.json",
+        ),
+        (
+            vec![
+                "--task",
+                "close_box",
+                "--policy",
+                "zero",
+                "--random-init",
+                "--out",
+                o,
+            ],
+            2,
+            "only --policy mind takes it",
+        ),
+        (
+            vec![
+                "--task",
+                "close_box",
+                "--policy",
+                "mind",
+                "--random-init",
+                "--mind-config",
+                "huge",
+                "--out",
+                o,
+            ],
+            2,
+            "--mind-config 'huge'",
+        ),
+        (
+            vec![
+                "--task",
+                "close_box",
+                "--policy",
+                "mind",
+                "--random-init",
+                "--intervention",
+                "dream-harder",
+                "--out",
+                o,
+            ],
+            2,
+            "unknown intervention",
+        ),
+        (
+            vec!["--task", "close_box", "--policy", "remote", "--out", o],
             1,
-            "issue #9",
+            "issue #11",
         ),
         (
             vec!["--task", "close_box", "--shard", "3/3", "--out", o],

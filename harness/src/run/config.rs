@@ -19,13 +19,26 @@ pub struct RunArgs {
     #[arg(long = "task", value_name = "TASK")]
     #[serde(default)]
     pub tasks: Vec<String>,
-    /// The policy: expert (the default until MinD ships a checkpoint), random, zero; mind and
-    /// remote arrive with issues #9 and #11.
+    /// The policy: expert (the default until MinD ships a checkpoint), random, zero, or mind
+    /// (with --checkpoint DIR or --random-init); remote arrives with issue #11.
     #[arg(long)]
     pub policy: Option<String>,
-    /// A policy checkpoint folder (for policies that load one).
+    /// A policy checkpoint folder (MinD: config.json + model.safetensors).
     #[arg(long, value_name = "DIR")]
     pub checkpoint: Option<PathBuf>,
+    /// Run MinD with random weights (for timing and plumbing; it has learned nothing). Every
+    /// output of such a run says so.
+    #[arg(long, conflicts_with = "checkpoint")]
+    #[serde(default)]
+    pub random_init: bool,
+    /// The MinD preset --random-init builds: tiny (CPU-sized), small (MinD-S, DiT-S) or base
+    /// (MinD-B, DiT-B) [default: tiny].
+    #[arg(long, value_name = "PRESET")]
+    pub mind_config: Option<String>,
+    /// A causal intervention on MinD (the paper's Appendix F): lodiff-noise, mask-latent,
+    /// random-latent, freeze-lodiff or swap-instruction=TEXT.
+    #[arg(long, value_name = "WHAT")]
+    pub intervention: Option<String>,
     /// Trials (seeded episodes) per task variation and run [default: 25].
     #[arg(long)]
     pub trials: Option<usize>,
@@ -90,6 +103,12 @@ pub struct RunConfig {
     pub policy: String,
     pub checkpoint: Option<PathBuf>,
     pub checkpoint_hash: String,
+    /// MinD with random weights: the preset it was built from.
+    #[serde(default)]
+    pub random_init: Option<String>,
+    /// MinD's intervention, as given to --intervention.
+    #[serde(default)]
+    pub intervention: Option<String>,
     pub trials: usize,
     pub runs: usize,
     pub seed: u64,
@@ -156,6 +175,9 @@ impl RunArgs {
             },
             policy: self.policy.or(file.policy),
             checkpoint: self.checkpoint.or(file.checkpoint),
+            random_init: self.random_init || file.random_init,
+            mind_config: self.mind_config.or(file.mind_config),
+            intervention: self.intervention.or(file.intervention),
             trials: self.trials.or(file.trials),
             runs: self.runs.or(file.runs),
             seed: self.seed.or(file.seed),
@@ -180,6 +202,9 @@ impl RunArgs {
         !self.tasks.is_empty()
             || self.policy.is_some()
             || self.checkpoint.is_some()
+            || self.random_init
+            || self.mind_config.is_some()
+            || self.intervention.is_some()
             || self.trials.is_some()
             || self.runs.is_some()
             || self.seed.is_some()
@@ -275,33 +300,7 @@ pub fn parse_grasp(name: &str) -> Result<GraspMode, Failure> {
 pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     let tasks = expand_tasks(&args.tasks)?;
     let policy = args.policy.clone().unwrap_or_else(|| "expert".to_string());
-    match policy.as_str() {
-        p if policy::BUILT_IN.contains(&p) => {}
-        "mind" => {
-            return Err(Failure::NotYet(
-                "--policy mind: MinD inference arrives with issue #9 and its checkpoint with #10; \
-                 use --policy expert, random or zero today"
-                    .to_string(),
-            ))
-        }
-        "remote" => return Err(Failure::NotYet(
-            "--policy remote: the openpi websocket client arrives with issue #11; use --policy \
-                 expert, random or zero today"
-                .to_string(),
-        )),
-        other => {
-            return Err(Failure::Input(format!(
-                "unknown policy '{other}'; the policies are expert, random, zero (mind and remote \
-                 are not built yet)"
-            )))
-        }
-    }
-    if let Some(checkpoint) = &args.checkpoint {
-        return Err(Failure::Input(format!(
-            "--checkpoint {}: the {policy} policy takes no checkpoint",
-            checkpoint.display()
-        )));
-    }
+    let mind = resolve_mind(args, &policy)?;
     let positive = |value: Option<usize>, default: usize, what: &str| match value {
         Some(0) => Err(Failure::Input(format!("--{what} must be at least 1"))),
         Some(v) => Ok(v),
@@ -379,8 +378,10 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     Ok(RunConfig {
         tasks,
         policy,
-        checkpoint: None,
-        checkpoint_hash: String::new(),
+        checkpoint: mind.checkpoint,
+        checkpoint_hash: mind.checkpoint_hash,
+        random_init: mind.random_init,
+        intervention: mind.intervention,
         trials,
         runs,
         seed: args.seed.unwrap_or(0),
@@ -393,4 +394,123 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         continue_after_success: args.continue_after_success,
         record,
     })
+}
+
+struct MindSettings {
+    checkpoint: Option<PathBuf>,
+    checkpoint_hash: String,
+    random_init: Option<String>,
+    intervention: Option<String>,
+}
+
+/// Checks the policy and the options that only MinD takes; loads a MinD checkpoint once to
+/// refuse a broken one before any episode runs.
+fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
+    use policy::mind::{config::PRESETS, model::Mind, policy::Intervention};
+    match policy {
+        p if policy::BUILT_IN.contains(&p) || p == "mind" => {}
+        "remote" => return Err(Failure::NotYet(
+            "--policy remote: the openpi websocket client arrives with issue #11; use --policy \
+                 mind, expert, random or zero today"
+                .to_string(),
+        )),
+        other => {
+            return Err(Failure::Input(format!(
+                "unknown policy '{other}'; the policies are mind, expert, random, zero (remote is \
+                 not built yet)"
+            )))
+        }
+    }
+    if policy != "mind" {
+        let only_mind = [
+            (args.checkpoint.is_some(), "--checkpoint"),
+            (args.random_init, "--random-init"),
+            (args.mind_config.is_some(), "--mind-config"),
+            (args.intervention.is_some(), "--intervention"),
+        ];
+        if let Some((_, flag)) = only_mind.iter().find(|(given, _)| *given) {
+            return Err(Failure::Input(format!(
+                "{flag}: only --policy mind takes it, not {policy}"
+            )));
+        }
+        return Ok(MindSettings {
+            checkpoint: None,
+            checkpoint_hash: String::new(),
+            random_init: None,
+            intervention: None,
+        });
+    }
+    let intervention = match &args.intervention {
+        Some(text) => {
+            Intervention::parse(text)
+                .map_err(|e| Failure::Input(format!("--intervention: {e}")))?;
+            Some(text.clone())
+        }
+        None => None,
+    };
+    match (&args.checkpoint, args.random_init) {
+        (Some(dir), _) => {
+            if args.mind_config.is_some() {
+                return Err(Failure::Input(
+                    "--mind-config: a checkpoint brings its own configuration; it goes with \
+                     --random-init only"
+                        .into(),
+                ));
+            }
+            Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
+            let hash = Mind::checkpoint_hash(dir)
+                .map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
+            Ok(MindSettings {
+                checkpoint: Some(dir.clone()),
+                checkpoint_hash: hash,
+                random_init: None,
+                intervention,
+            })
+        }
+        (None, true) => {
+            let preset = args
+                .mind_config
+                .clone()
+                .unwrap_or_else(|| "tiny".to_string());
+            if !PRESETS.contains(&preset.as_str()) {
+                return Err(Failure::Input(format!(
+                    "--mind-config '{preset}': the presets are {}",
+                    PRESETS.join(", ")
+                )));
+            }
+            tracing::warn!(
+                "--random-init: MinD runs with random weights (preset {preset}); its results \
+                 measure speed and plumbing, not a trained policy"
+            );
+            Ok(MindSettings {
+                checkpoint: None,
+                checkpoint_hash: String::new(),
+                random_init: Some(preset),
+                intervention,
+            })
+        }
+        (None, false) => Err(Failure::Input(
+            "--policy mind needs weights: --checkpoint DIR (a MinD checkpoint folder; a trained \
+             one ships with issue #10), or --random-init to run random weights"
+                .into(),
+        )),
+    }
+}
+
+impl RunConfig {
+    /// The policy as results name it: MinD's preset or checkpoint, random weights and the
+    /// intervention say so.
+    pub fn policy_label(&self) -> String {
+        if self.policy != "mind" {
+            return self.policy.clone();
+        }
+        let mut label = match &self.random_init {
+            Some(preset) => format!("mind-{preset} (random init)"),
+            None => "mind".to_string(),
+        };
+        if let Some(intervention) = &self.intervention {
+            label.push_str(&format!(" [{intervention}]"));
+        }
+        label
+    }
 }

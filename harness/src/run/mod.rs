@@ -4,6 +4,7 @@
 //! - [`config`]: the options, the TOML file, the resolved [`config::RunConfig`];
 //! - [`plan`]: the episodes and their seeds;
 //! - [`output`]: the run folder and `run.json`;
+//! - [`policies`]: the policy instances workers act with (MinD built from its settings);
 //! - [`workers`]: episodes in parallel, each worker with its own world, renderer and policy;
 //! - [`merge`]: `harness merge`.
 
@@ -11,6 +12,7 @@ pub mod config;
 pub mod merge;
 pub mod output;
 pub mod plan;
+pub mod policies;
 pub mod workers;
 
 use std::collections::HashSet;

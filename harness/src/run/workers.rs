@@ -36,6 +36,7 @@ fn rollout_config(config: &RunConfig, planned: &PlannedEpisode) -> RolloutConfig
 /// Fails before any episode runs when the policy cannot act in a task's action mode.
 pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), Failure> {
     let mut checked: Vec<&str> = Vec::new();
+    let mut policy: Option<Box<dyn policy::Policy>> = None;
     for p in planned {
         if checked.contains(&p.key.task.as_str()) {
             continue;
@@ -51,8 +52,10 @@ pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), F
             &episode,
             &rollout_config(config, p),
         );
-        let mut policy = policy::built_in(&config.policy)
-            .ok_or_else(|| Failure::Input(format!("unknown policy '{}'", config.policy)))?;
+        let policy = match &mut policy {
+            Some(p) => p,
+            None => policy.insert(super::policies::make(config)?),
+        };
         if let Err(e) = policy.reset(&start) {
             return Err(Failure::Input(format!(
                 "--policy {} on {}: {e} (see --action-mode)",
@@ -66,9 +69,7 @@ pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), F
 /// Whether episodes render: cameras are asked for and the policy reads images (the expert and
 /// the baselines do not, so their runs skip the renderer).
 pub fn renders(config: &RunConfig) -> bool {
-    !config.cameras.is_empty()
-        && (config.record.is_some()
-            || policy::built_in(&config.policy).is_none_or(|p| p.uses_images()))
+    !config.cameras.is_empty() && (config.record.is_some() || super::policies::uses_images(config))
 }
 
 /// Opens a renderer once when the run renders, to fail early with the reason and record the adapter.
@@ -120,7 +121,7 @@ fn record(
         run: planned.key.run,
         trial: planned.key.trial,
         seed: planned.seed,
-        policy: config.policy.clone(),
+        policy: config.policy_label(),
         checkpoint_hash: config.checkpoint_hash.clone(),
         action_mode: planned.action_mode.name().to_string(),
         success_once: result.success_once,
@@ -134,6 +135,7 @@ fn record(
         rejected_actions: result.rejected_actions,
         recording: String::new(),
         video: String::new(),
+        policy_notes: String::new(),
         sim_time_s: result.sim_time,
         wall_time_s: result.wall_time,
         policy_hz: rate(result.policy_seconds),
@@ -208,6 +210,7 @@ fn run_one(
         failed(format!("internal error (a bug, please report it): {why}"))
     });
     let mut rec = record(config, planned, episode.instruction.clone(), &result);
+    rec.policy_notes = policy.notes();
     if let Some(mode) = config.record {
         let keep = !mode.failures_only || !result.success_once;
         let outcome = if result.success_once {
@@ -280,7 +283,7 @@ pub fn run_all(
                 } else {
                     None
                 };
-                let Some(mut policy) = policy::built_in(&config.policy) else {
+                let Ok(mut policy) = super::policies::make(config) else {
                     return;
                 };
                 loop {

@@ -1,4 +1,12 @@
-//! MinD (issue #9), in progress: so far the diffusion schedules and the DDIM sampler both of its
-//! diffusion models use ([`schedule`]). `--policy mind` is not available until the networks are.
+//! MinD (issue #9).
 
+pub mod autoencoder;
+pub mod config;
+pub mod dit;
+pub mod layers;
+pub mod matcher;
+pub mod model;
+pub mod policy;
 pub mod schedule;
+pub mod text;
+pub mod unet;

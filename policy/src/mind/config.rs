@@ -1,0 +1,425 @@
+//! MinD's configuration: the shapes of its networks, its inference settings and its action space,
+//! as the `config.json` of a checkpoint. Three presets: `tiny` (sized for a 2-core CPU), `small`
+//! (the paper's MinD-S: DiT-S) and `base` (MinD-B: DiT-B).
+//!
+//! Where the paper and the released code differ (`../shared/reference/mind-policy.md` §1.1.6) the
+//! defaults follow the paper and the code's choice is an option: `matcher.query_tokens` (the code
+//! projects each frame instead), `dit.separate_gripper_head` (the code has one head),
+//! `text_input` (the code feeds an empty prompt), `lodiff.readout` and `lodiff.timestep` (the code
+//! reads the raw v-prediction at t = 900).
+
+use serde::{Deserialize, Serialize};
+
+use crate::action::{ActionMode, MAX_EE_ROTATION, MAX_EE_TRANSLATION};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MindConfig {
+    /// The preset this started from (`tiny`, `small`, `base`), for the record.
+    pub name: String,
+    /// Square camera image side the model takes (px).
+    pub image_size: usize,
+    /// Frames LoDiff imagines (T in the paper; frame 0 is the observation).
+    pub frames: usize,
+    /// The camera whose frames LoDiff sees.
+    pub camera: String,
+    /// Whether the instruction reaches the networks (the paper: yes; MinD's code: an empty prompt).
+    pub text_input: bool,
+    pub autoencoder: AutoencoderConfig,
+    pub unet: UnetConfig,
+    pub text: TextConfig,
+    pub matcher: MatcherConfig,
+    pub dit: DitConfig,
+    pub lodiff: LodiffConfig,
+    pub hidiff: HidiffConfig,
+    pub actions: ActionSpace,
+}
+
+/// The per-frame convolutional autoencoder (128x128x3 -> 16x16x4 latents).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AutoencoderConfig {
+    pub base_channels: usize,
+    /// One entry per level; each level but the last halves the resolution.
+    pub channel_mult: Vec<usize>,
+    pub res_blocks: usize,
+    pub latent_channels: usize,
+    /// Latents are multiplied by this before diffusion (Stable Diffusion's 0.18215).
+    pub scale_factor: f64,
+}
+
+/// LoDiff-Visual's 3-D UNet over [C, T, H, W] latents.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct UnetConfig {
+    pub model_channels: usize,
+    pub channel_mult: Vec<usize>,
+    pub res_blocks: usize,
+    /// Downsampling factors (1 = the 16x16 latent) that get spatial attention, as DynamiCrafter's
+    /// `attention_resolutions`.
+    pub attention_resolutions: Vec<usize>,
+    pub head_channels: usize,
+    /// Attention over the frames at every level.
+    pub temporal_attention: bool,
+    /// A (3, 1, 1) convolution over the frames after every residual block.
+    pub temporal_conv: bool,
+}
+
+/// The instruction encoder: CLIP's BPE tokens into a small learned transformer.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TextConfig {
+    /// Token positions, start and end of text included (CLIP: 77).
+    pub context_length: usize,
+    pub width: usize,
+    pub layers: usize,
+    pub heads: usize,
+    /// Width of the tokens the UNet cross-attends to.
+    pub context_dim: usize,
+}
+
+/// DiffMatcher: a noisy latent clip and its diffusion step to the tokens z_t.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct MatcherConfig {
+    /// d_e: the frame MLP's hidden width.
+    pub embed_dim: usize,
+    /// d_h: the temporal transformer's width.
+    pub hidden_dim: usize,
+    pub layers: usize,
+    pub heads: usize,
+    /// Learnable projection tokens with cross-attention (the paper); `false`: one linear projection
+    /// per frame (MinD's code, `TemporalTransformerCondition`).
+    pub query_tokens: bool,
+    /// Output tokens (with query tokens; otherwise one per frame).
+    pub tokens: usize,
+}
+
+/// HiDiff-Policy's DiT (CogACT's action model with gated cross-attention).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct DitConfig {
+    pub depth: usize,
+    pub hidden: usize,
+    pub heads: usize,
+    pub mlp_ratio: usize,
+    /// Actions per chunk (CogACT: 16).
+    pub chunk: usize,
+    /// A second output head for the gripper (the paper); `false`: one head (MinD's code).
+    pub separate_gripper_head: bool,
+}
+
+/// What is read out of LoDiff's single step.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Readout {
+    /// The latent after one deterministic step from `timestep` (the paper's v_{T'-1}).
+    Step,
+    /// The UNet's raw v-prediction (MinD's code).
+    RawV,
+    /// The clean latent the step predicts.
+    Denoised,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LodiffConfig {
+    pub train_steps: usize,
+    pub beta_start: f64,
+    pub beta_end: f64,
+    pub zero_terminal_snr: bool,
+    /// The step the single prediction is made at, from pure noise (the paper: T' - 1; the code: 900).
+    pub timestep: usize,
+    pub readout: Readout,
+    /// Control steps between LoDiff refreshes (the slow system); HiDiff reuses the latest latent
+    /// in between, and its age is recorded.
+    pub refresh_every: usize,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct HidiffConfig {
+    pub train_steps: usize,
+    pub ddim_steps: usize,
+    pub cfg_scale: f64,
+    /// Actions of each chunk executed before HiDiff plans again (1: a full re-plan every step).
+    pub execute_steps: usize,
+}
+
+/// The actions the model predicts, in [-1, 1] per dimension, and the bounds (OpenVLA's q01 and
+/// q99) that map them to the action mode's units.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ActionSpace {
+    pub mode: ActionMode,
+    pub low: Vec<f64>,
+    pub high: Vec<f64>,
+}
+
+impl ActionSpace {
+    /// Dimensions the model predicts: `ee_pose` as position + roll/pitch/yaw + gripper (7), the
+    /// others as the mode's own vector.
+    pub fn dim(&self) -> usize {
+        self.low.len()
+    }
+
+    /// Bounds from the mode's own limits, for a model no data has normalised yet.
+    pub fn default_for(mode: ActionMode) -> ActionSpace {
+        use std::f64::consts::PI;
+        let (low, high): (Vec<f64>, Vec<f64>) = match mode {
+            ActionMode::EeDelta => {
+                let (t, r) = (MAX_EE_TRANSLATION, MAX_EE_ROTATION);
+                (
+                    vec![-t, -t, -t, -r, -r, -r, 0.0],
+                    vec![t, t, t, r, r, r, 1.0],
+                )
+            }
+            // RLBench's workspace over the table (top at z = 0.752).
+            ActionMode::EePose => (
+                vec![-0.25, -0.55, 0.75, -PI, -PI, -PI, 0.0],
+                vec![0.75, 0.55, 1.6, PI, PI, PI, 1.0],
+            ),
+            ActionMode::JointVelocity => {
+                let l = [2.175, 2.175, 2.175, 2.175, 2.61, 2.61, 2.61];
+                (
+                    l.iter().map(|v| -v).chain([0.0]).collect(),
+                    l.iter().copied().chain([1.0]).collect(),
+                )
+            }
+            ActionMode::JointPosition => (
+                vec![
+                    -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973, 0.0,
+                ],
+                vec![2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973, 1.0],
+            ),
+            ActionMode::JointPositionDelta => (
+                [-0.1; 7].into_iter().chain([0.0]).collect(),
+                [0.1; 7].into_iter().chain([1.0]).collect(),
+            ),
+        };
+        ActionSpace { mode, low, high }
+    }
+}
+
+/// Robot state features the condition token sees: joints (7), TCP position (3) and quaternion (4),
+/// finger opening (1).
+pub const STATE_DIM: usize = 15;
+
+pub const PRESETS: [&str; 3] = ["tiny", "small", "base"];
+
+impl MindConfig {
+    /// A preset by name, for `action_mode`.
+    pub fn preset(name: &str, action_mode: ActionMode) -> Option<MindConfig> {
+        let (autoencoder, unet, text, matcher, dit) = match name {
+            "tiny" => (
+                AutoencoderConfig {
+                    base_channels: 16,
+                    channel_mult: vec![1, 2, 2, 4],
+                    res_blocks: 1,
+                    latent_channels: 4,
+                    scale_factor: 0.18215,
+                },
+                UnetConfig {
+                    model_channels: 32,
+                    channel_mult: vec![1, 2, 2],
+                    res_blocks: 1,
+                    attention_resolutions: vec![2, 4],
+                    head_channels: 32,
+                    temporal_attention: true,
+                    temporal_conv: true,
+                },
+                TextConfig {
+                    context_length: 24,
+                    width: 64,
+                    layers: 1,
+                    heads: 2,
+                    context_dim: 64,
+                },
+                MatcherConfig {
+                    embed_dim: 256,
+                    hidden_dim: 128,
+                    layers: 1,
+                    heads: 4,
+                    query_tokens: true,
+                    tokens: 4,
+                },
+                DitConfig {
+                    depth: 4,
+                    hidden: 128,
+                    heads: 4,
+                    mlp_ratio: 4,
+                    chunk: 16,
+                    separate_gripper_head: true,
+                },
+            ),
+            "small" | "base" => {
+                let (dit_depth, dit_hidden, dit_heads) = if name == "small" {
+                    (6, 384, 4)
+                } else {
+                    (12, 768, 12)
+                };
+                (
+                    AutoencoderConfig {
+                        base_channels: 64,
+                        channel_mult: vec![1, 2, 4, 4],
+                        res_blocks: 2,
+                        latent_channels: 4,
+                        scale_factor: 0.18215,
+                    },
+                    // The paper's layout (levels {1, 2, 4, 4}, attention at {4, 2, 1}, 64-channel
+                    // heads, two blocks per level) at a base width of 64 instead of 320: the
+                    // 1.4 B-parameter original does not fit a CPU's time.
+                    UnetConfig {
+                        model_channels: 64,
+                        channel_mult: vec![1, 2, 4, 4],
+                        res_blocks: 2,
+                        attention_resolutions: vec![4, 2, 1],
+                        head_channels: 64,
+                        temporal_attention: true,
+                        temporal_conv: true,
+                    },
+                    TextConfig {
+                        context_length: 32,
+                        width: 256,
+                        layers: 2,
+                        heads: 4,
+                        context_dim: 256,
+                    },
+                    MatcherConfig {
+                        embed_dim: 512,
+                        hidden_dim: 512,
+                        layers: 3,
+                        heads: 8,
+                        query_tokens: true,
+                        tokens: 4,
+                    },
+                    DitConfig {
+                        depth: dit_depth,
+                        hidden: dit_hidden,
+                        heads: dit_heads,
+                        mlp_ratio: 4,
+                        chunk: 16,
+                        separate_gripper_head: true,
+                    },
+                )
+            }
+            _ => return None,
+        };
+        Some(MindConfig {
+            name: name.to_string(),
+            image_size: 128,
+            frames: 4,
+            camera: "front".to_string(),
+            text_input: true,
+            autoencoder,
+            unet,
+            text,
+            matcher,
+            dit,
+            lodiff: LodiffConfig {
+                train_steps: 1000,
+                beta_start: 0.00085,
+                beta_end: 0.012,
+                zero_terminal_snr: true,
+                timestep: 999,
+                readout: Readout::Step,
+                refresh_every: 4,
+            },
+            hidiff: HidiffConfig {
+                train_steps: 100,
+                ddim_steps: 10,
+                cfg_scale: 1.5,
+                execute_steps: 8,
+            },
+            actions: ActionSpace::default_for(action_mode),
+        })
+    }
+
+    /// The latent grid side: the image side over the autoencoder's downsampling.
+    pub fn latent_size(&self) -> usize {
+        self.image_size >> (self.autoencoder.channel_mult.len() - 1)
+    }
+
+    /// Checks the shapes fit together; the message names the offending field.
+    pub fn validate(&self) -> Result<(), String> {
+        let check = |ok: bool, message: String| if ok { Ok(()) } else { Err(message) };
+        check(self.frames >= 1, "frames must be at least 1".into())?;
+        check(
+            self.image_size % (1 << (self.autoencoder.channel_mult.len() - 1)) == 0,
+            format!(
+                "image_size {} is not divisible by the autoencoder's downsampling",
+                self.image_size
+            ),
+        )?;
+        let latent = self.latent_size();
+        check(
+            latent % (1 << (self.unet.channel_mult.len() - 1)) == 0,
+            format!("the {latent}px latent is not divisible by the UNet's downsampling"),
+        )?;
+        for (name, width, heads) in [
+            ("text.width", self.text.width, self.text.heads),
+            (
+                "matcher.hidden_dim",
+                self.matcher.hidden_dim,
+                self.matcher.heads,
+            ),
+            ("dit.hidden", self.dit.hidden, self.dit.heads),
+        ] {
+            check(
+                heads > 0 && width % heads == 0,
+                format!("{name} {width} is not divisible by its {heads} heads"),
+            )?;
+        }
+        for mult in &self.unet.channel_mult {
+            let channels = self.unet.model_channels * mult;
+            check(
+                channels % self.unet.head_channels == 0,
+                format!(
+                    "unet level width {channels} is not divisible by head_channels {}",
+                    self.unet.head_channels
+                ),
+            )?;
+        }
+        check(
+            self.lodiff.timestep < self.lodiff.train_steps,
+            format!(
+                "lodiff.timestep {} must be below lodiff.train_steps {}",
+                self.lodiff.timestep, self.lodiff.train_steps
+            ),
+        )?;
+        check(
+            self.hidiff.ddim_steps >= 1 && self.hidiff.ddim_steps <= self.hidiff.train_steps,
+            format!(
+                "hidiff.ddim_steps {} must be in 1..={}",
+                self.hidiff.ddim_steps, self.hidiff.train_steps
+            ),
+        )?;
+        check(
+            self.hidiff.execute_steps >= 1 && self.hidiff.execute_steps <= self.dit.chunk,
+            format!(
+                "hidiff.execute_steps {} must be in 1..={} (the chunk)",
+                self.hidiff.execute_steps, self.dit.chunk
+            ),
+        )?;
+        check(
+            self.lodiff.refresh_every >= 1,
+            "lodiff.refresh_every must be at least 1".into(),
+        )?;
+        check(
+            self.text.context_length >= 2,
+            "text.context_length must hold the start and end tokens".into(),
+        )?;
+        let expected = match self.actions.mode {
+            ActionMode::EeDelta | ActionMode::EePose => 7,
+            _ => 8,
+        };
+        check(
+            self.actions.low.len() == expected && self.actions.high.len() == expected,
+            format!(
+                "actions.low and actions.high need {expected} values for {}",
+                self.actions.mode.name()
+            ),
+        )?;
+        Ok(())
+    }
+}

@@ -1,0 +1,502 @@
+//! The whole MinD model: its networks ([`MindNet`]), its configuration and schedules, checkpoints
+//! (`config.json` + `model.safetensors`), and the steps of the paper's inference pipeline, each
+//! callable on its own so that the policy can run them at different rates and intervene between
+//! them.
+
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::store::{ModuleSnapshot, SafetensorsStore};
+use burn::tensor::{Device, Tensor};
+use robots::random::{gaussian, ChaCha8Rng, SeedableRng};
+use serde::{Deserialize, Serialize};
+use sha2::{Digest, Sha256};
+
+use super::autoencoder::Autoencoder;
+use super::config::{MindConfig, Readout, STATE_DIM};
+use super::dit::Dit;
+use super::layers::{from_vec, to_vec};
+use super::matcher::DiffMatcher;
+use super::schedule::{guided, Prediction, Schedule};
+use super::text::{TextEncoder, TextFeatures};
+use super::unet::Unet;
+use crate::observation::{Image, RobotState};
+
+#[derive(Module, Debug)]
+pub struct MindNet {
+    pub autoencoder: Autoencoder,
+    pub unet: Unet,
+    pub text: TextEncoder,
+    pub matcher: DiffMatcher,
+    pub dit: Dit,
+}
+
+impl MindNet {
+    pub fn new(config: &MindConfig, device: &Device) -> MindNet {
+        let latent = config.latent_size();
+        let c = config.autoencoder.latent_channels;
+        MindNet {
+            autoencoder: Autoencoder::new(&config.autoencoder, device),
+            unet: Unet::new(&config.unet, c, config.text.context_dim, device),
+            text: TextEncoder::new(&config.text, device),
+            matcher: DiffMatcher::new(
+                &config.matcher,
+                c * latent * latent,
+                config.frames,
+                config.dit.hidden,
+                config.lodiff.train_steps,
+                device,
+            ),
+            dit: Dit::new(
+                &config.dit,
+                config.actions.dim(),
+                STATE_DIM + config.text.width,
+                device,
+            ),
+        }
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum MindError {
+    #[error("{path}: {message}")]
+    Checkpoint { path: PathBuf, message: String },
+    #[error("MinD configuration: {0}")]
+    Config(String),
+    #[error("{0}")]
+    Input(String),
+}
+
+/// What a checkpoint's `config.json` holds.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CheckpointFile {
+    /// `mind-checkpoint/1`.
+    pub format: String,
+    pub config: MindConfig,
+    /// How the weights came about (a training command, or `random init (seed N)`).
+    pub provenance: String,
+}
+
+pub const CHECKPOINT_FORMAT: &str = "mind-checkpoint/1";
+pub const CONFIG_FILE: &str = "config.json";
+pub const WEIGHTS_FILE: &str = "model.safetensors";
+
+/// Parameters per part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct ParameterCounts {
+    pub autoencoder: usize,
+    pub unet: usize,
+    pub text: usize,
+    pub matcher: usize,
+    pub dit: usize,
+}
+
+impl ParameterCounts {
+    /// LoDiff-Visual: the autoencoder and the UNet.
+    pub fn lodiff(&self) -> usize {
+        self.autoencoder + self.unet
+    }
+
+    pub fn total(&self) -> usize {
+        self.autoencoder + self.unet + self.text + self.matcher + self.dit
+    }
+}
+
+/// A LoDiff output: a latent clip [1, C, T, H, W] and the diffusion step it belongs to.
+#[derive(Debug, Clone)]
+pub struct Latent {
+    pub clip: Tensor<5>,
+    pub timestep: usize,
+}
+
+/// A loaded (or freshly initialised) MinD.
+#[derive(Debug)]
+pub struct Mind {
+    pub net: MindNet,
+    pub config: MindConfig,
+    pub provenance: String,
+    /// Whether the weights are random (`--random-init`): every output of such a run says so.
+    pub random_init: bool,
+    pub device: Device,
+    pub lodiff_schedule: Schedule,
+    pub hidiff_schedule: Schedule,
+}
+
+// The backend's random generator is global: building under this lock, with every parameter
+// materialised inside it, makes a seed give the same weights whatever other threads do.
+static INIT: Mutex<()> = Mutex::new(());
+
+struct Materialise;
+
+impl ModuleVisitor for Materialise {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let _ = param.val();
+    }
+}
+
+struct FillZeros {
+    rng: ChaCha8Rng,
+}
+
+impl ModuleMapper for FillZeros {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        param.map(|tensor| {
+            let all_zero = D >= 2 && tensor.clone().abs().max().into_scalar::<f32>() == 0.0;
+            if !all_zero {
+                return tensor;
+            }
+            let shape: [usize; D] = tensor.dims();
+            let n = shape.iter().product();
+            let values = (0..n)
+                .map(|_| 0.02 * gaussian(&mut self.rng) as f32)
+                .collect();
+            from_vec(values, shape, &tensor.device())
+        })
+    }
+}
+
+fn schedules(config: &MindConfig) -> (Schedule, Schedule) {
+    let l = &config.lodiff;
+    let mut lodiff = Schedule::scaled_linear(l.train_steps, l.beta_start, l.beta_end);
+    if l.zero_terminal_snr {
+        lodiff = lodiff.rescaled_to_zero_terminal_snr();
+    }
+    (lodiff, Schedule::cosine(config.hidiff.train_steps))
+}
+
+impl Mind {
+    /// A model with random weights drawn from `seed`.
+    pub fn random_init(config: MindConfig, seed: u64) -> Result<Mind, MindError> {
+        config.validate().map_err(MindError::Config)?;
+        let device = Device::flex();
+        let net = {
+            let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+            device.seed(seed);
+            let net = MindNet::new(&config, &device);
+            net.visit(&mut Materialise);
+            net
+        };
+        // The output heads and temporal convolutions start at zero for training; a random model
+        // gets small random values there too, so that its actions depend on what it sees.
+        let net = net.map(&mut FillZeros {
+            rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5a45_524f),
+        });
+        let (lodiff_schedule, hidiff_schedule) = schedules(&config);
+        Ok(Mind {
+            net,
+            provenance: format!("random init (seed {seed})"),
+            random_init: true,
+            config,
+            device,
+            lodiff_schedule,
+            hidiff_schedule,
+        })
+    }
+
+    /// Loads `dir/config.json` and `dir/model.safetensors`.
+    pub fn load(dir: &Path) -> Result<Mind, MindError> {
+        let config_path = dir.join(CONFIG_FILE);
+        let error = |path: &Path, message: String| MindError::Checkpoint {
+            path: path.to_path_buf(),
+            message,
+        };
+        let text = std::fs::read_to_string(&config_path).map_err(|e| {
+            error(
+                &config_path,
+                format!(
+                    "{e} (a MinD checkpoint is a folder with {CONFIG_FILE} and {WEIGHTS_FILE})"
+                ),
+            )
+        })?;
+        let file: CheckpointFile = serde_json::from_str(&text)
+            .map_err(|e| error(&config_path, format!("not a MinD checkpoint config: {e}")))?;
+        if file.format != CHECKPOINT_FORMAT {
+            return Err(error(
+                &config_path,
+                format!(
+                    "format {:?}; this harness reads {CHECKPOINT_FORMAT:?}",
+                    file.format
+                ),
+            ));
+        }
+        file.config.validate().map_err(|e| error(&config_path, e))?;
+        let weights = dir.join(WEIGHTS_FILE);
+        if !weights.is_file() {
+            return Err(error(&weights, "missing".into()));
+        }
+        let device = Device::flex();
+        let mut net = {
+            let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
+            MindNet::new(&file.config, &device)
+        };
+        let mut store = SafetensorsStore::from_file(&weights);
+        let result = net
+            .load_from(&mut store)
+            .map_err(|e| error(&weights, format!("cannot load the weights: {e}")))?;
+        if !result.missing.is_empty() || !result.errors.is_empty() {
+            return Err(error(
+                &weights,
+                format!(
+                    "does not match {CONFIG_FILE}: missing {:?}, errors {:?}",
+                    result.missing.iter().take(5).collect::<Vec<_>>(),
+                    result.errors.iter().take(5).collect::<Vec<_>>()
+                ),
+            ));
+        }
+        let (lodiff_schedule, hidiff_schedule) = schedules(&file.config);
+        Ok(Mind {
+            net,
+            config: file.config,
+            provenance: file.provenance,
+            random_init: false,
+            device,
+            lodiff_schedule,
+            hidiff_schedule,
+        })
+    }
+
+    /// Writes the checkpoint folder (created if needed).
+    pub fn save(&self, dir: &Path) -> Result<(), MindError> {
+        let error = |path: &Path, e: String| MindError::Checkpoint {
+            path: path.to_path_buf(),
+            message: e,
+        };
+        std::fs::create_dir_all(dir).map_err(|e| error(dir, e.to_string()))?;
+        let file = CheckpointFile {
+            format: CHECKPOINT_FORMAT.to_string(),
+            config: self.config.clone(),
+            provenance: self.provenance.clone(),
+        };
+        let config_path = dir.join(CONFIG_FILE);
+        let json = serde_json::to_string_pretty(&file).expect("a config serialises");
+        std::fs::write(&config_path, json + "\n")
+            .map_err(|e| error(&config_path, e.to_string()))?;
+        let weights = dir.join(WEIGHTS_FILE);
+        let mut store = SafetensorsStore::from_file(&weights).overwrite(true);
+        self.net
+            .save_into(&mut store)
+            .map_err(|e| error(&weights, e.to_string()))
+    }
+
+    pub fn parameter_counts(&self) -> ParameterCounts {
+        ParameterCounts {
+            autoencoder: self.net.autoencoder.num_params(),
+            unet: self.net.unet.num_params(),
+            text: self.net.text.num_params(),
+            matcher: self.net.matcher.num_params(),
+            dit: self.net.dit.num_params(),
+        }
+    }
+
+    /// The instruction's features (an empty prompt when the config has `text_input` off).
+    pub fn encode_instruction(&self, instruction: &str) -> TextFeatures {
+        let text = if self.config.text_input {
+            instruction
+        } else {
+            ""
+        };
+        self.net.text.forward(&[text], &self.device)
+    }
+
+    /// A camera image to its latent [1, C, h, w]; resized (nearest) to the model's image size.
+    pub fn encode_image(&self, image: &Image) -> Result<Tensor<4>, MindError> {
+        let side = self.config.image_size;
+        let (w, h) = (image.width as usize, image.height as usize);
+        if w == 0 || h == 0 || image.rgb.len() != w * h * 3 {
+            return Err(MindError::Input(format!(
+                "camera {}: a {w}x{h} image with {} bytes",
+                image.camera,
+                image.rgb.len()
+            )));
+        }
+        let mut values = vec![0f32; 3 * side * side];
+        for y in 0..side {
+            let sy = y * h / side;
+            for x in 0..side {
+                let sx = x * w / side;
+                for c in 0..3 {
+                    let byte = image.rgb[(sy * w + sx) * 3 + c];
+                    values[c * side * side + y * side + x] = byte as f32 / 127.5 - 1.0;
+                }
+            }
+        }
+        let pixels = from_vec(values, [1, 3, side, side], &self.device);
+        Ok(self.net.autoencoder.encode(pixels))
+    }
+
+    /// LoDiff-Visual's single step: from pure noise at `lodiff.timestep`, with the observation's
+    /// latent as frame 0 (kept clean) and as the hybrid condition, one UNet call, read out as
+    /// configured.
+    pub fn imagine(
+        &self,
+        first_frame: Tensor<4>,
+        text: &TextFeatures,
+        rng: &mut ChaCha8Rng,
+    ) -> Latent {
+        let [_, c, h, w] = first_frame.dims();
+        let frames = self.config.frames;
+        let t = self.config.lodiff.timestep;
+        let ab = self.lodiff_schedule.alphas_cumprod[t];
+        let repeated = first_frame.unsqueeze_dim::<5>(2).repeat_dim(2, frames);
+        let noise = self.gaussian([1, c, frames, h, w], rng);
+        let noisy = repeated.clone() * ab.sqrt() + noise * (1.0 - ab).sqrt();
+        let x_t = if frames > 1 {
+            Tensor::cat(
+                vec![
+                    repeated.clone().slice([0..1, 0..c, 0..1, 0..h, 0..w]),
+                    noisy.slice([0..1, 0..c, 1..frames, 0..h, 0..w]),
+                ],
+                2,
+            )
+        } else {
+            noisy
+        };
+        let input = Tensor::cat(vec![x_t.clone(), repeated], 1);
+        let v = self
+            .net
+            .unet
+            .forward(input, &[t as f32], text.tokens.clone());
+        let (a, s) = (ab.sqrt(), (1.0 - ab).sqrt());
+        match self.config.lodiff.readout {
+            Readout::RawV => Latent {
+                clip: v,
+                timestep: t,
+            },
+            Readout::Denoised => Latent {
+                clip: x_t * a - v * s,
+                timestep: 0,
+            },
+            Readout::Step => {
+                let previous = t.saturating_sub(1);
+                let ab_prev = self.lodiff_schedule.alphas_cumprod[previous];
+                let x0 = x_t.clone() * a - v.clone() * s;
+                let eps = x_t * s + v * a;
+                Latent {
+                    clip: x0 * ab_prev.sqrt() + eps * (1.0 - ab_prev).sqrt(),
+                    timestep: previous,
+                }
+            }
+        }
+    }
+
+    /// DiffMatcher: a latent to the tokens z_t [1, tokens, hidden].
+    pub fn match_latent(&self, latent: &Latent) -> Tensor<3> {
+        self.net
+            .matcher
+            .forward(latent.clip.clone(), &[latent.timestep])
+    }
+
+    /// The condition features: the robot state and the pooled instruction, [1, STATE_DIM + width].
+    pub fn condition(&self, state: &RobotState, text: &TextFeatures) -> Tensor<2> {
+        let mut values: Vec<f32> = state.joints.iter().map(|&q| q as f32).collect();
+        values.extend(state.tcp_pose.iter().map(|&v| v as f32));
+        // The opening (0..0.08 m) scaled to about the range of the other features.
+        values.push((state.gripper_opening * 12.5) as f32);
+        let state = from_vec(values, [1, STATE_DIM], &self.device);
+        Tensor::cat(vec![state, text.pooled.clone()], 1)
+    }
+
+    /// HiDiff-Policy: DDIM over the cosine schedule with classifier-free guidance, from Gaussian
+    /// noise drawn from `rng`. Returns the chunk in the model's normalised units ([-1, 1] per
+    /// dimension).
+    pub fn plan(
+        &self,
+        condition: Tensor<2>,
+        video: Tensor<3>,
+        rng: &mut ChaCha8Rng,
+    ) -> Vec<Vec<f64>> {
+        let (chunk, dim) = (self.config.dit.chunk, self.config.actions.dim());
+        let mut x: Vec<f64> = (0..chunk * dim).map(|_| gaussian(rng)).collect();
+        let timesteps = self
+            .hidiff_schedule
+            .sampling_timesteps(self.config.hidiff.ddim_steps);
+        for (i, &t) in timesteps.iter().enumerate() {
+            let eps = self.guided_noise(&x, t, &condition, &video, self.config.hidiff.cfg_scale);
+            let previous = timesteps.get(i + 1).copied();
+            x = self
+                .hidiff_schedule
+                .ddim_step(Prediction::Epsilon, &eps, &x, t, previous);
+        }
+        x.chunks(dim).map(|a| a.to_vec()).collect()
+    }
+
+    /// The DiT's noise prediction for the chunk `x` at step `t`, on the conditional path alone.
+    pub fn conditional_noise(
+        &self,
+        x: &[f64],
+        t: usize,
+        condition: &Tensor<2>,
+        video: &Tensor<3>,
+    ) -> Vec<f64> {
+        self.noise_batch(x, t, condition.clone(), video.clone(), 1)
+    }
+
+    /// The guided prediction: with `scale` != 1 the batch holds the conditional path and the
+    /// unconditional one (the learned null condition and zeroed video tokens), combined as
+    /// u + scale (c - u); scale 1 runs the conditional path only.
+    pub fn guided_noise(
+        &self,
+        x: &[f64],
+        t: usize,
+        condition: &Tensor<2>,
+        video: &Tensor<3>,
+        scale: f64,
+    ) -> Vec<f64> {
+        if scale == 1.0 {
+            return self.conditional_noise(x, t, condition, video);
+        }
+        let conditions = Tensor::cat(vec![condition.clone(), self.net.dit.null_condition(1)], 0);
+        let videos = Tensor::cat(vec![video.clone(), video.zeros_like()], 0);
+        let out = self.noise_batch(x, t, conditions, videos, 2);
+        let (c, u) = out.split_at(x.len());
+        guided(c, u, scale)
+    }
+
+    fn noise_batch(
+        &self,
+        x: &[f64],
+        t: usize,
+        condition: Tensor<2>,
+        video: Tensor<3>,
+        batch: usize,
+    ) -> Vec<f64> {
+        let (chunk, dim) = (self.config.dit.chunk, self.config.actions.dim());
+        let values: Vec<f32> = x.iter().map(|&v| v as f32).collect();
+        let input = from_vec(values, [1, chunk, dim], &self.device).repeat_dim(0, batch);
+        let steps = vec![t as f32; batch];
+        to_vec(self.net.dit.forward(input, &steps, condition, video))
+            .into_iter()
+            .map(f64::from)
+            .collect()
+    }
+
+    /// Standard-normal noise of `shape` from `rng` (not the backend's generator, so a seed gives
+    /// the same noise on every backend and thread).
+    pub fn gaussian<const D: usize>(&self, shape: [usize; D], rng: &mut ChaCha8Rng) -> Tensor<D> {
+        let n: usize = shape.iter().product();
+        let values = (0..n).map(|_| gaussian(rng) as f32).collect();
+        from_vec(values, shape, &self.device)
+    }
+
+    /// SHA-256 over the checkpoint's two files, as results record it (hex).
+    pub fn checkpoint_hash(dir: &Path) -> Result<String, MindError> {
+        let mut hasher = Sha256::new();
+        for name in [CONFIG_FILE, WEIGHTS_FILE] {
+            let path = dir.join(name);
+            let bytes = std::fs::read(&path).map_err(|e| MindError::Checkpoint {
+                path: path.clone(),
+                message: e.to_string(),
+            })?;
+            hasher.update(name.as_bytes());
+            hasher.update((bytes.len() as u64).to_le_bytes());
+            hasher.update(&bytes);
+        }
+        Ok(hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect())
+    }
+}

@@ -1,0 +1,288 @@
+//! MinD: the paper's shapes in every preset, CFG, checkpoints that reproduce outputs bitwise, and
+//! episodes that are a pure function of their seed. (The schedules' endpoints, zero terminal SNR
+//! and DDIM with an oracle denoiser are tested in `policy/src/mind/schedule.rs`.)
+
+use policy::mind::config::MindConfig;
+use policy::mind::model::Mind;
+use policy::mind::policy::{Intervention, MindPolicy, Weights};
+use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
+use robots::random::{ChaCha8Rng, SeedableRng};
+
+fn image(side: u32, shift: u8) -> Image {
+    Image {
+        camera: "front".into(),
+        width: side,
+        height: side,
+        rgb: (0..side * side * 3)
+            .map(|i| ((i % 251) as u8).wrapping_add(shift))
+            .collect(),
+    }
+}
+
+fn state() -> RobotState {
+    RobotState {
+        joints: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8],
+        joint_velocities: [0.0; 7],
+        joint_command: [0.0; 7],
+        tcp_pose: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
+        tcp_command: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
+        gripper_opening: 0.08,
+        gripper_open: true,
+    }
+}
+
+fn tiny(mode: ActionMode) -> Mind {
+    Mind::random_init(MindConfig::preset("tiny", mode).unwrap(), 7).unwrap()
+}
+
+fn chunk(mind: &Mind, seed: u64) -> Vec<Vec<f64>> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let text = mind.encode_instruction("close the box");
+    let latent = mind.imagine(mind.encode_image(&image(128, 0)).unwrap(), &text, &mut rng);
+    let z = mind.match_latent(&latent);
+    mind.plan(mind.condition(&state(), &text), z, &mut rng)
+}
+
+#[test]
+fn every_preset_has_the_papers_shapes() {
+    for name in ["tiny", "small", "base"] {
+        let config = MindConfig::preset(name, ActionMode::EeDelta).unwrap();
+        let mind = Mind::random_init(config.clone(), 1).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let latent = mind.encode_image(&image(128, 0)).unwrap();
+        assert_eq!(
+            latent.dims(),
+            [1, 4, 16, 16],
+            "{name}: 128x128x3 -> 16x16x4"
+        );
+        let text = mind.encode_instruction("close the box");
+        assert_eq!(
+            text.tokens.dims(),
+            [1, config.text.context_length, config.text.context_dim]
+        );
+        assert_eq!(text.pooled.dims(), [1, config.text.width]);
+        let clip = mind.imagine(latent, &text, &mut rng);
+        assert_eq!(clip.clip.dims(), [1, 4, 4, 16, 16], "{name}: [C, T, H, W]");
+        assert_eq!(clip.timestep, 998, "one step from pure noise at T' - 1");
+        let z = mind.match_latent(&clip);
+        assert_eq!(z.dims(), [1, config.matcher.tokens, config.dit.hidden]);
+        let actions = mind.plan(mind.condition(&state(), &text), z, &mut rng);
+        assert_eq!(actions.len(), 16, "{name}: a 16-action chunk");
+        assert!(actions
+            .iter()
+            .all(|a| a.len() == 7 && a.iter().all(|v| v.is_finite())));
+        // The autoencoder decodes back to the image size.
+        let decoded = mind
+            .net
+            .autoencoder
+            .decode(mind.encode_image(&image(128, 0)).unwrap());
+        assert_eq!(decoded.dims(), [1, 3, 128, 128]);
+    }
+}
+
+#[test]
+fn the_code_variants_have_their_shapes_too() {
+    let mut config = MindConfig::preset("tiny", ActionMode::JointVelocity).unwrap();
+    config.matcher.query_tokens = false;
+    config.dit.separate_gripper_head = false;
+    config.lodiff.readout = policy::mind::config::Readout::RawV;
+    config.lodiff.timestep = 900;
+    config.text_input = false;
+    let mind = Mind::random_init(config, 2).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    let text = mind.encode_instruction("anything");
+    let latent = mind.imagine(mind.encode_image(&image(64, 0)).unwrap(), &text, &mut rng);
+    assert_eq!(latent.timestep, 900);
+    let z = mind.match_latent(&latent);
+    assert_eq!(z.dims(), [1, 4, 128], "one token per frame");
+    let actions = mind.plan(mind.condition(&state(), &text), z, &mut rng);
+    assert!(
+        actions.iter().all(|a| a.len() == 8),
+        "joint modes predict 8 values"
+    );
+}
+
+#[test]
+fn dit_sizes_match_cogact() {
+    // CogACT's DiT-S and DiT-B with MinD's cross-attention blocks (mind-policy.md §3.6 counts 14.6 M
+    // and 114.8 M for the same blocks with a 4096-wide condition).
+    let count = |name| {
+        Mind::random_init(MindConfig::preset(name, ActionMode::EeDelta).unwrap(), 0)
+            .unwrap()
+            .parameter_counts()
+            .dit
+    };
+    let (s, b) = (count("small"), count("base"));
+    eprintln!("DiT-S {s} parameters, DiT-B {b}");
+    assert!((14_000_000..15_500_000).contains(&s), "DiT-S has {s}");
+    assert!((110_000_000..118_000_000).contains(&b), "DiT-B has {b}");
+}
+
+#[test]
+fn cfg_scale_one_is_the_conditional_prediction() {
+    let mind = tiny(ActionMode::EeDelta);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let text = mind.encode_instruction("close the box");
+    let latent = mind.imagine(mind.encode_image(&image(128, 0)).unwrap(), &text, &mut rng);
+    let z = mind.match_latent(&latent);
+    let condition = mind.condition(&state(), &text);
+    let x: Vec<f64> = (0..16 * 7).map(|i| (i as f64 * 0.37).sin()).collect();
+    let conditional = mind.conditional_noise(&x, 50, &condition, &z);
+    assert_eq!(mind.guided_noise(&x, 50, &condition, &z, 1.0), conditional);
+    let guided = mind.guided_noise(&x, 50, &condition, &z, 1.5);
+    let gap: f64 = guided
+        .iter()
+        .zip(&conditional)
+        .map(|(a, b)| (a - b).abs())
+        .sum();
+    assert!(
+        gap > 1e-4,
+        "the null condition changes the prediction ({gap})"
+    );
+}
+
+#[test]
+fn save_then_load_reproduces_outputs_bitwise() {
+    let mind = tiny(ActionMode::EeDelta);
+    let dir = tempfile::tempdir().unwrap();
+    mind.save(dir.path()).unwrap();
+    let loaded = Mind::load(dir.path()).unwrap();
+    assert!(!loaded.random_init);
+    assert_eq!(loaded.config, mind.config);
+    let (a, b) = (chunk(&mind, 11), chunk(&loaded, 11));
+    let bits = |c: &Vec<Vec<f64>>| c.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert_eq!(bits(&a), bits(&b));
+    // A checkpoint whose weights do not fit its config is refused with the file named.
+    let mut other = mind.config.clone();
+    other.dit.depth += 1;
+    let file = policy::mind::model::CheckpointFile {
+        format: policy::mind::model::CHECKPOINT_FORMAT.into(),
+        config: other,
+        provenance: "test".into(),
+    };
+    std::fs::write(
+        dir.path().join("config.json"),
+        serde_json::to_string(&file).unwrap(),
+    )
+    .unwrap();
+    let error = Mind::load(dir.path()).unwrap_err().to_string();
+    assert!(error.contains("model.safetensors"), "{error}");
+}
+
+#[test]
+fn random_weights_follow_their_seed_on_any_thread() {
+    let reference = chunk(&tiny(ActionMode::EeDelta), 1);
+    let from_threads: Vec<Vec<Vec<f64>>> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..3)
+            .map(|_| s.spawn(|| chunk(&tiny(ActionMode::EeDelta), 1)))
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for c in from_threads {
+        assert_eq!(c, reference);
+    }
+    let other =
+        Mind::random_init(MindConfig::preset("tiny", ActionMode::EeDelta).unwrap(), 8).unwrap();
+    assert_ne!(chunk(&other, 1), reference, "another seed, other weights");
+}
+
+fn start(seed: u64) -> EpisodeStart {
+    EpisodeStart {
+        task: "close_box".into(),
+        variation: 0,
+        seed,
+        instruction: "close the box".into(),
+        action_mode: ActionMode::EeDelta,
+        control_dt: 0.05,
+        gripper_travel_time: 0.5,
+        expert_plan: Vec::new(),
+    }
+}
+
+fn episode(policy: &mut MindPolicy, seed: u64, steps: usize) -> Vec<Vec<f64>> {
+    policy.reset(&start(seed)).unwrap();
+    (0..steps)
+        .map(|step| {
+            let observation = Observation {
+                step,
+                time: step as f64 * 0.05,
+                instruction: "close the box".into(),
+                images: vec![image(128, step as u8)],
+                state: state(),
+            };
+            policy.act(&observation).unwrap()
+        })
+        .collect()
+}
+
+fn random_init() -> Weights {
+    Weights::RandomInit {
+        preset: "tiny".into(),
+        seed: 0,
+    }
+}
+
+#[test]
+fn the_same_seed_gives_the_same_actions() {
+    let mut policy = MindPolicy::new(random_init(), None).unwrap();
+    let a = episode(&mut policy, 42, 20);
+    let b = episode(&mut policy, 42, 20);
+    assert_eq!(a, b);
+    let mut fresh = MindPolicy::new(random_init(), None).unwrap();
+    assert_eq!(episode(&mut fresh, 42, 20), a, "a fresh policy too");
+    assert_ne!(
+        episode(&mut policy, 43, 20),
+        a,
+        "another seed, other actions"
+    );
+    assert!(a.iter().all(|action| action.len() == 7
+        && action[..3].iter().all(|v| v.abs() <= 0.05)
+        && (action[6] == 0.0 || action[6] == 1.0)));
+    // 20 steps, chunks of 8 and a latent at most 4 steps old when a chunk is planned: 3 of each.
+    let notes = policy.notes();
+    assert!(notes.contains("lodiff_calls=3 hidiff_calls=3"), "{notes}");
+    assert!(notes.contains("random_init=true"), "{notes}");
+}
+
+#[test]
+fn interventions_change_what_hidiff_sees() {
+    let baseline = episode(&mut MindPolicy::new(random_init(), None).unwrap(), 3, 16);
+    for intervention in [
+        Intervention::LodiffNoise,
+        Intervention::MaskLatent,
+        Intervention::RandomLatent,
+        Intervention::SwapInstruction("open the drawer".into()),
+    ] {
+        let mut policy = MindPolicy::new(random_init(), Some(intervention.clone())).unwrap();
+        let actions = episode(&mut policy, 3, 16);
+        assert_ne!(actions, baseline, "{intervention:?}");
+        assert!(policy.name().contains(&intervention.label()));
+        assert!(policy.notes().contains("intervention="));
+    }
+    let mut frozen = MindPolicy::new(random_init(), Some(Intervention::FreezeLodiff)).unwrap();
+    episode(&mut frozen, 3, 24);
+    assert!(
+        frozen.notes().contains("lodiff_calls=1 hidiff_calls=3"),
+        "{}",
+        frozen.notes()
+    );
+    assert!(Intervention::parse("dream-harder").is_err());
+}
+
+#[test]
+fn a_missing_camera_is_an_episode_error_naming_it() {
+    let mut policy = MindPolicy::new(random_init(), None).unwrap();
+    policy.reset(&start(0)).unwrap();
+    let observation = Observation {
+        step: 0,
+        time: 0.0,
+        instruction: String::new(),
+        images: Vec::new(),
+        state: state(),
+    };
+    let error = policy.act(&observation).unwrap_err().to_string();
+    assert!(
+        error.contains("front") && error.contains("--cameras"),
+        "{error}"
+    );
+}
