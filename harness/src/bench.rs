@@ -25,6 +25,10 @@ pub enum BenchCommand {
     /// Whole episodes of the expert on every task: episodes/s and actions/s of the full loop
     /// (simulation, rendering of the cameras, policy), split into its parts.
     Episode(crate::bench_episode::EpisodeBenchArgs),
+    /// MinD's latency per call split into LoDiff-Visual, DiffMatcher and HiDiff-Policy, with
+    /// parameter counts and the policy rates with a full re-plan every step and with chunks:
+    /// `harness bench policy --policy mind --config tiny|small|base`.
+    Policy(crate::bench_policy::PolicyBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -118,6 +122,7 @@ pub fn run(command: BenchCommand) -> Result<(), Failure> {
     match command {
         BenchCommand::Render(args) => bench_render(&args),
         BenchCommand::Episode(args) => crate::bench_episode::bench_episode(&args),
+        BenchCommand::Policy(args) => crate::bench_policy::bench_policy(&args),
         BenchCommand::Sim(args) => {
             if args.repeats == 0 || !(args.seconds.is_finite() && args.seconds > 0.0) {
                 return Err(Failure::Input(

@@ -5,6 +5,7 @@
 
 pub mod bench;
 pub mod bench_episode;
+pub mod bench_policy;
 pub mod cli;
 pub mod episode;
 pub mod failure;

@@ -45,9 +45,14 @@ pub trait Policy: Send {
         true
     }
     /// What the policy reports about the episode so far (`key=value` pairs separated by spaces),
-    /// recorded in episodes.csv's `policy_notes` column; MinD gives its stage timings and the
-    /// latent's age there.
+    /// recorded in episodes.csv's `policy_notes` column: a pure function of the episode, like the
+    /// actions (MinD gives its calls per stage and the latent's age there).
     fn notes(&self) -> String {
+        String::new()
+    }
+    /// Wall-time figures of the episode so far (`key=value` pairs), recorded in episodes.csv's
+    /// `policy_timing` column: the only policy output that differs between equal runs.
+    fn timing(&self) -> String {
         String::new()
     }
 }

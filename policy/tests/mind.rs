@@ -147,7 +147,7 @@ fn save_then_load_reproduces_outputs_bitwise() {
     let dir = tempfile::tempdir().unwrap();
     mind.save(dir.path()).unwrap();
     let loaded = Mind::load(dir.path()).unwrap();
-    assert!(!loaded.random_init);
+    assert!(loaded.random_init, "saved random weights still say so");
     assert_eq!(loaded.config, mind.config);
     let (a, b) = (chunk(&mind, 11), chunk(&loaded, 11));
     let bits = |c: &Vec<Vec<f64>>| c.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();

@@ -85,6 +85,10 @@ pub struct EpisodeRecord {
     pub sim_ms_per_step: f64,
     pub render_ms_per_step: f64,
     pub policy_ms_per_step: f64,
+    /// The policy's own wall-time split (MinD: milliseconds per LoDiff, DiffMatcher and HiDiff
+    /// call), `key=value` pairs; empty for policies without one.
+    #[serde(default)]
+    pub policy_timing: String,
 }
 
 impl EpisodeRecord {
@@ -107,6 +111,7 @@ impl EpisodeRecord {
             sim_ms_per_step: 0.0,
             render_ms_per_step: 0.0,
             policy_ms_per_step: 0.0,
+            policy_timing: String::new(),
             ..self.clone()
         }
     }

@@ -457,13 +457,14 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
                         .into(),
                 ));
             }
-            Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
+            let mind = Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
             let hash = Mind::checkpoint_hash(dir)
                 .map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
             Ok(MindSettings {
                 checkpoint: Some(dir.clone()),
                 checkpoint_hash: hash,
-                random_init: None,
+                // Random weights saved as a checkpoint are still random, and results say so.
+                random_init: mind.random_init.then(|| mind.config.name.clone()),
                 intervention,
             })
         }

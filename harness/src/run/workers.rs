@@ -143,6 +143,7 @@ fn record(
         sim_ms_per_step: per_step(result.physics_seconds, result.steps),
         render_ms_per_step: per_step(result.render_seconds, result.steps),
         policy_ms_per_step: per_step(result.policy_seconds, result.steps),
+        policy_timing: String::new(),
     }
 }
 
@@ -211,6 +212,7 @@ fn run_one(
     });
     let mut rec = record(config, planned, episode.instruction.clone(), &result);
     rec.policy_notes = policy.notes();
+    rec.policy_timing = policy.timing();
     if let Some(mode) = config.record {
         let keep = !mode.failures_only || !result.success_once;
         let outcome = if result.success_once {

@@ -79,6 +79,8 @@ pub struct CheckpointFile {
     pub provenance: String,
 }
 
+/// How a checkpoint of random weights says so.
+pub const RANDOM_PROVENANCE: &str = "random init";
 pub const CHECKPOINT_FORMAT: &str = "mind-checkpoint/1";
 pub const CONFIG_FILE: &str = "config.json";
 pub const WEIGHTS_FILE: &str = "model.safetensors";
@@ -186,7 +188,7 @@ impl Mind {
         let (lodiff_schedule, hidiff_schedule) = schedules(&config);
         Ok(Mind {
             net,
-            provenance: format!("random init (seed {seed})"),
+            provenance: format!("{RANDOM_PROVENANCE} (seed {seed})"),
             random_init: true,
             config,
             device,
@@ -249,8 +251,8 @@ impl Mind {
         Ok(Mind {
             net,
             config: file.config,
+            random_init: file.provenance.starts_with(RANDOM_PROVENANCE),
             provenance: file.provenance,
-            random_init: false,
             device,
             lodiff_schedule,
             hidiff_schedule,

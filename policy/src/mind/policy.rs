@@ -307,21 +307,14 @@ impl Policy for MindPolicy {
             return String::new();
         };
         let t = &episode.times;
-        let per = |s: f64, n: usize| if n == 0 { 0.0 } else { 1e3 * s / n as f64 };
+        let age_mean = if t.actions == 0 {
+            0.0
+        } else {
+            t.latent_age_sum as f64 / t.actions as f64
+        };
         let mut notes = format!(
-            "lodiff_calls={} hidiff_calls={} latent_age_mean={:.2} latent_age_max={} \
-             lodiff_ms={:.1} matcher_ms={:.1} hidiff_ms={:.1}",
-            t.lodiff_calls,
-            t.hidiff_calls,
-            if t.actions == 0 {
-                0.0
-            } else {
-                t.latent_age_sum as f64 / t.actions as f64
-            },
-            t.latent_age_max,
-            per(t.lodiff_s, t.lodiff_calls),
-            per(t.matcher_s, t.lodiff_calls),
-            per(t.hidiff_s, t.hidiff_calls),
+            "lodiff_calls={} hidiff_calls={} latent_age_mean={age_mean:.2} latent_age_max={}",
+            t.lodiff_calls, t.hidiff_calls, t.latent_age_max,
         );
         if self.models.get(self.active).is_some_and(|m| m.random_init) {
             notes.push_str(" random_init=true");
@@ -330,6 +323,20 @@ impl Policy for MindPolicy {
             write!(notes, " intervention={}", intervention.label()).expect("string write");
         }
         notes
+    }
+
+    fn timing(&self) -> String {
+        let Some(episode) = &self.episode else {
+            return String::new();
+        };
+        let t = &episode.times;
+        let per = |s: f64, n: usize| if n == 0 { 0.0 } else { 1e3 * s / n as f64 };
+        format!(
+            "lodiff_ms={:.2} matcher_ms={:.2} hidiff_ms={:.2}",
+            per(t.lodiff_s, t.lodiff_calls),
+            per(t.matcher_s, t.lodiff_calls),
+            per(t.hidiff_s, t.hidiff_calls),
+        )
     }
 }
 

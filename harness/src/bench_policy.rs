@@ -1,0 +1,259 @@
+//! `harness bench policy`: MinD's latency per call, split into its stages (LoDiff-Visual's single
+//! step, DiffMatcher, HiDiff-Policy's guided DDIM), with parameter counts and the control rates
+//! they allow with a full re-plan every step and with chunked execution.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use clap::Args;
+use policy::mind::config::{MindConfig, PRESETS};
+use policy::mind::model::Mind;
+use policy::{ActionMode, Image, RobotState};
+use robots::random::{ChaCha8Rng, SeedableRng};
+use serde::Serialize;
+
+use crate::failure::Failure;
+
+#[derive(Debug, Args)]
+pub struct PolicyBenchArgs {
+    /// The policy to time (MinD is the only in-process network).
+    #[arg(long, default_value = "mind")]
+    pub policy: String,
+    /// The preset, built with random weights: tiny, small (MinD-S, DiT-S) or base (MinD-B, DiT-B).
+    #[arg(long, default_value = "tiny", conflicts_with = "checkpoint")]
+    pub config: String,
+    /// Time a checkpoint's model instead of a preset.
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint: Option<PathBuf>,
+    /// Timed calls of each stage; the figures are their median (min and max shown).
+    #[arg(long, default_value_t = 10)]
+    pub calls: usize,
+    /// Untimed calls first (allocations, caches).
+    #[arg(long, default_value_t = 2)]
+    pub warmup: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Serialize)]
+struct Stage {
+    name: &'static str,
+    parameters: usize,
+    median_ms: f64,
+    min_ms: f64,
+    max_ms: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    what: String,
+    model: String,
+    random_init: bool,
+    threads: usize,
+    calls: usize,
+    ddim_steps: usize,
+    cfg_scale: f64,
+    chunk: usize,
+    execute_steps: usize,
+    lodiff_refresh_every: usize,
+    parameters_total: usize,
+    /// Once per episode (the instruction does not change).
+    text_encoder: Stage,
+    stages: Vec<Stage>,
+    /// LoDiff + DiffMatcher + HiDiff, medians summed: one action chunk from a new observation.
+    full_replan_ms: f64,
+    /// Policy steps per second when every step re-plans (LoDiff, matcher and HiDiff each step).
+    full_replan_hz: f64,
+    /// Policy steps per second with the config's chunked execution: HiDiff every
+    /// `execute_steps`, LoDiff at most every `lodiff_refresh_every`.
+    chunked_hz: f64,
+    reference: &'static str,
+}
+
+fn median_ms(mut samples: Vec<f64>) -> (f64, f64, f64) {
+    samples.sort_by(f64::total_cmp);
+    (
+        samples[samples.len() / 2],
+        samples[0],
+        samples[samples.len() - 1],
+    )
+}
+
+fn time<T>(calls: usize, warmup: usize, mut f: impl FnMut() -> T) -> (f64, f64, f64) {
+    for _ in 0..warmup {
+        std::hint::black_box(f());
+    }
+    let samples = (0..calls)
+        .map(|_| {
+            let began = Instant::now();
+            std::hint::black_box(f());
+            1e3 * began.elapsed().as_secs_f64()
+        })
+        .collect();
+    median_ms(samples)
+}
+
+/// LoDiff and HiDiff calls over a long run of the policy's schedule, per action.
+fn calls_per_action(execute: usize, refresh: usize) -> (f64, f64) {
+    let steps = 10_000;
+    let (mut lodiff, mut hidiff, mut made) = (0, 0, None::<usize>);
+    for step in (0..steps).step_by(execute) {
+        if made.is_none_or(|m| step - m >= refresh) {
+            lodiff += 1;
+            made = Some(step);
+        }
+        hidiff += 1;
+    }
+    (lodiff as f64 / steps as f64, hidiff as f64 / steps as f64)
+}
+
+pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
+    if args.policy != "mind" {
+        return Err(Failure::Input(format!(
+            "--policy {}: bench policy times MinD's networks; `harness bench episode` times the \
+             whole loop of the expert",
+            args.policy
+        )));
+    }
+    if args.calls == 0 {
+        return Err(Failure::Input("--calls must be at least 1".into()));
+    }
+    let mind = match &args.checkpoint {
+        Some(dir) => Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?,
+        None => {
+            let config =
+                MindConfig::preset(&args.config, ActionMode::EeDelta).ok_or_else(|| {
+                    Failure::Input(format!(
+                        "--config '{}': the presets are {}",
+                        args.config,
+                        PRESETS.join(", ")
+                    ))
+                })?;
+            Mind::random_init(config, 0).map_err(|e| Failure::Input(e.to_string()))?
+        }
+    };
+    let config = &mind.config;
+    let side = config.image_size as u32;
+    // Content does not change the work; a fixed pattern keeps the figures reproducible.
+    let image = Image {
+        camera: config.camera.clone(),
+        width: side,
+        height: side,
+        rgb: (0..side * side * 3).map(|i| (i * 7 % 256) as u8).collect(),
+    };
+    let state = RobotState {
+        joints: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8],
+        joint_velocities: [0.0; 7],
+        joint_command: [0.0; 7],
+        tcp_pose: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
+        tcp_command: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
+        gripper_opening: 0.08,
+        gripper_open: true,
+    };
+    let mut rng = ChaCha8Rng::seed_from_u64(0);
+    let instruction = "close the lid on the box";
+    let (calls, warmup) = (args.calls, args.warmup);
+    let counts = mind.parameter_counts();
+
+    let text_ms = time(calls, warmup, || {
+        mind.encode_instruction(instruction).pooled.into_data()
+    });
+    let text = mind.encode_instruction(instruction);
+    let lodiff_ms = time(calls, warmup, || {
+        let first = mind.encode_image(&image).expect("a valid image");
+        mind.imagine(first, &text, &mut rng).clip.into_data()
+    });
+    let first = mind.encode_image(&image).expect("a valid image");
+    let latent = mind.imagine(first, &text, &mut rng);
+    let matcher_ms = time(calls, warmup, || mind.match_latent(&latent).into_data());
+    let tokens = mind.match_latent(&latent);
+    let hidiff_ms = time(calls, warmup, || {
+        mind.plan(mind.condition(&state, &text), tokens.clone(), &mut rng)
+    });
+
+    let stage = |name, parameters, (median_ms, min_ms, max_ms): (f64, f64, f64)| Stage {
+        name,
+        parameters,
+        median_ms,
+        min_ms,
+        max_ms,
+    };
+    let full = lodiff_ms.0 + matcher_ms.0 + hidiff_ms.0;
+    let (lodiff_rate, hidiff_rate) =
+        calls_per_action(config.hidiff.execute_steps, config.lodiff.refresh_every);
+    let per_action_ms = lodiff_rate * (lodiff_ms.0 + matcher_ms.0) + hidiff_rate * hidiff_ms.0;
+    let report = Report {
+        what: "MinD latency per call on a synthetic 128x128 frame, one thread pool (burn flex)"
+            .into(),
+        model: format!("{} ({})", config.name, mind.provenance),
+        random_init: mind.random_init,
+        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        calls,
+        ddim_steps: config.hidiff.ddim_steps,
+        cfg_scale: config.hidiff.cfg_scale,
+        chunk: config.dit.chunk,
+        execute_steps: config.hidiff.execute_steps,
+        lodiff_refresh_every: config.lodiff.refresh_every,
+        parameters_total: counts.total(),
+        text_encoder: stage("text encoder", counts.text, text_ms),
+        stages: vec![
+            stage("LoDiff-Visual", counts.lodiff(), lodiff_ms),
+            stage("DiffMatcher", counts.matcher, matcher_ms),
+            stage("HiDiff-Policy", counts.dit, hidiff_ms),
+        ],
+        full_replan_ms: full,
+        full_replan_hz: 1e3 / full,
+        chunked_hz: 1e3 / per_action_ms,
+        reference: "paper: MinD-S 11.3 FPS on an RTX 4090 (Table 2)",
+    };
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("serialisable")
+        );
+        return Ok(());
+    }
+    println!(
+        "MinD {} on {} threads; median of {} calls after {} warm-up{}",
+        report.model,
+        report.threads,
+        calls,
+        warmup,
+        if mind.random_init {
+            " (random weights: timing only)"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "{:<16} {:>12} {:>10} {:>10} {:>10}",
+        "stage", "parameters", "median ms", "min ms", "max ms"
+    );
+    for s in std::iter::once(&report.text_encoder).chain(&report.stages) {
+        println!(
+            "{:<16} {:>12} {:>10.2} {:>10.2} {:>10.2}",
+            s.name, s.parameters, s.median_ms, s.min_ms, s.max_ms
+        );
+    }
+    println!(
+        "HiDiff: {} DDIM steps, CFG {} ({} rows per DiT call), chunk {}",
+        report.ddim_steps,
+        report.cfg_scale,
+        if report.cfg_scale == 1.0 { 1 } else { 2 },
+        report.chunk
+    );
+    println!(
+        "full re-plan every step: {:.1} ms = {:.1} Hz; chunked (execute {} of {}, LoDiff every >= {} steps): {:.1} Hz policy steps",
+        full,
+        report.full_replan_hz,
+        report.execute_steps,
+        report.chunk,
+        report.lodiff_refresh_every,
+        report.chunked_hz
+    );
+    println!(
+        "{} parameters in all (text encoder once per episode, not in the rates); {}",
+        report.parameters_total, report.reference
+    );
+    Ok(())
+}

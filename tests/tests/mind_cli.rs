@@ -1,0 +1,185 @@
+//! `--policy mind` through the binary: random weights say so everywhere, checkpoints are hashed
+//! and reproduce, results do not depend on the worker count, interventions are recorded, and
+//! `harness bench policy` reports every stage.
+
+use std::path::Path;
+
+use e2e::{harness, stderr, stdout};
+use policy::mind::config::MindConfig;
+use policy::mind::model::Mind;
+use policy::ActionMode;
+use results::EpisodeRecord;
+
+fn run_ok(args: &[&str]) -> String {
+    let output = harness(args);
+    assert!(
+        output.status.success(),
+        "harness {args:?} failed: {}",
+        stderr(&output)
+    );
+    stdout(&output)
+}
+
+fn records(dir: &Path) -> Vec<EpisodeRecord> {
+    let (mut records, truncated) = results::episodes_csv::read(&dir.join("episodes.csv")).unwrap();
+    assert!(!truncated);
+    records.sort_by_key(|r| r.key());
+    records
+}
+
+fn json(path: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
+}
+
+const MIND: [&str; 10] = [
+    "--task",
+    "close_box",
+    "--policy",
+    "mind",
+    "--trials",
+    "3",
+    "--cameras",
+    "front",
+    "--max-steps",
+    "6",
+];
+
+#[test]
+fn random_weights_run_reproducibly_and_say_so() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (one, two) = (tmp.path().join("one"), tmp.path().join("two"));
+    let table = run_ok(
+        &[
+            &MIND[..],
+            &[
+                "--random-init",
+                "--workers",
+                "1",
+                "--out",
+                one.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    assert!(table.contains("policy: mind-tiny (random init)"), "{table}");
+    run_ok(
+        &[
+            &MIND[..],
+            &[
+                "--random-init",
+                "--workers",
+                "2",
+                "--out",
+                two.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    let (a, b) = (records(&one), records(&two));
+    assert_eq!(a.len(), 3);
+    let plain = |r: &[EpisodeRecord]| r.iter().map(|e| e.without_timing()).collect::<Vec<_>>();
+    assert_eq!(plain(&a), plain(&b), "worker count changes nothing");
+    for r in &a {
+        assert_eq!(r.policy, "mind-tiny (random init)");
+        assert_eq!(r.status, results::Status::Timeout, "{}", r.error);
+        assert!(
+            r.policy_notes.contains("random_init=true"),
+            "{}",
+            r.policy_notes
+        );
+        assert!(
+            r.policy_notes.contains("lodiff_calls=1 hidiff_calls=1"),
+            "{}",
+            r.policy_notes
+        );
+        assert!(
+            r.policy_timing.contains("hidiff_ms="),
+            "{}",
+            r.policy_timing
+        );
+    }
+    let summary = json(&one.join("summary.json"));
+    assert_eq!(summary["policies"][0], "mind-tiny (random init)");
+    assert_eq!(json(&one.join("run.json"))["config"]["random_init"], "tiny");
+}
+
+#[test]
+fn a_checkpoint_is_hashed_and_an_intervention_recorded() {
+    let tmp = tempfile::tempdir().unwrap();
+    let checkpoint = tmp.path().join("ckpt");
+    let config = MindConfig::preset("tiny", ActionMode::EePose).unwrap();
+    Mind::random_init(config, 5)
+        .unwrap()
+        .save(&checkpoint)
+        .unwrap();
+    let ckpt = checkpoint.to_str().unwrap();
+    let out = tmp.path().join("run");
+    run_ok(
+        &[
+            &MIND[..],
+            &[
+                "--checkpoint",
+                ckpt,
+                "--intervention",
+                "mask-latent",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    let rs = records(&out);
+    let hash = &rs[0].checkpoint_hash;
+    assert_eq!(hash.len(), 64, "SHA-256 hex: {hash}");
+    assert_eq!(hash, &Mind::checkpoint_hash(&checkpoint).unwrap());
+    assert_eq!(
+        rs[0].policy, "mind-tiny (random init) [mask-latent]",
+        "saved random weights say so"
+    );
+    assert!(rs[0].policy_notes.contains("intervention=mask-latent"));
+    let run = json(&out.join("run.json"));
+    assert_eq!(run["config"]["intervention"], "mask-latent");
+    // The checkpoint predicts ee_pose actions; asking for another mode is refused up front.
+    let output = harness(
+        &[
+            &MIND[..],
+            &[
+                "--checkpoint",
+                ckpt,
+                "--action-mode",
+                "ee_delta",
+                "--out",
+                tmp.path().join("x").to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("--action-mode ee_pose"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn bench_policy_splits_the_stages() {
+    let out = run_ok(&[
+        "bench", "policy", "--policy", "mind", "--config", "tiny", "--calls", "2", "--warmup", "1",
+        "--json",
+    ]);
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let names: Vec<&str> = report["stages"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["name"].as_str().unwrap())
+        .collect();
+    assert_eq!(names, ["LoDiff-Visual", "DiffMatcher", "HiDiff-Policy"]);
+    for stage in report["stages"].as_array().unwrap() {
+        assert!(stage["parameters"].as_u64().unwrap() > 0);
+        assert!(stage["median_ms"].as_f64().unwrap() > 0.0);
+    }
+    assert!(report["full_replan_hz"].as_f64().unwrap() > 0.0);
+    assert_eq!(report["random_init"], true);
+}
