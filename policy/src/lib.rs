@@ -4,7 +4,10 @@
 //! - [`observation`]: what a policy sees; [`policy`]: the [`Policy`] trait;
 //! - [`expert`]: the scripted expert; [`baselines`]: `zero` and `random`.
 //!
-//! MinD arrives with [H] (#9), remote policies with [J] (#11).
+//! - [`mind`]: MinD (built by the harness from `--checkpoint` or `--random-init`, so not in
+//!   [`built_in`]).
+//!
+//! Remote policies arrive with [J] (#11).
 
 pub mod action;
 pub mod baselines;

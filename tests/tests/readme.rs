@@ -27,3 +27,38 @@ fn readme_robot_examples_run() {
         );
     }
 }
+
+#[test]
+fn readme_mind_examples_run() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+    let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
+    let examples: Vec<&str> = readme
+        .lines()
+        .filter_map(|l| l.trim().strip_prefix("cargo run --release -p harness -- "))
+        .map(|l| l.split(" #").next().unwrap().trim())
+        .filter(|l| l.contains("mind") && !l.contains("--checkpoint"))
+        .collect();
+    assert!(examples.len() >= 3, "the README lost its MinD examples");
+    let tmp = tempfile::tempdir().unwrap();
+    for (i, example) in examples.iter().enumerate() {
+        let mut args: Vec<String> = example.split_whitespace().map(String::from).collect();
+        // Shortened: one trial of a few steps each, but every option as written.
+        if args[0] == "bench" {
+            args.extend(["--calls", "1", "--warmup", "0"].map(String::from));
+        } else {
+            let out = tmp.path().join(i.to_string());
+            args.extend(["--trials", "1", "--max-steps", "3", "--out"].map(String::from));
+            args.push(out.to_str().unwrap().to_string());
+        }
+        let output = Command::new(harness_bin())
+            .args(&args)
+            .current_dir(root)
+            .output()
+            .unwrap();
+        assert!(
+            output.status.success(),
+            "README example `{example}` failed: {}",
+            stderr(&output)
+        );
+    }
+}

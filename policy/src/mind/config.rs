@@ -345,7 +345,8 @@ impl MindConfig {
         let check = |ok: bool, message: String| if ok { Ok(()) } else { Err(message) };
         check(self.frames >= 1, "frames must be at least 1".into())?;
         check(
-            self.image_size % (1 << (self.autoencoder.channel_mult.len() - 1)) == 0,
+            self.image_size
+                .is_multiple_of(1 << (self.autoencoder.channel_mult.len() - 1)),
             format!(
                 "image_size {} is not divisible by the autoencoder's downsampling",
                 self.image_size
@@ -353,7 +354,7 @@ impl MindConfig {
         )?;
         let latent = self.latent_size();
         check(
-            latent % (1 << (self.unet.channel_mult.len() - 1)) == 0,
+            latent.is_multiple_of(1 << (self.unet.channel_mult.len() - 1)),
             format!("the {latent}px latent is not divisible by the UNet's downsampling"),
         )?;
         for (name, width, heads) in [
@@ -373,7 +374,7 @@ impl MindConfig {
         for mult in &self.unet.channel_mult {
             let channels = self.unet.model_channels * mult;
             check(
-                channels % self.unet.head_channels == 0,
+                channels.is_multiple_of(self.unet.head_channels),
                 format!(
                     "unet level width {channels} is not divisible by head_channels {}",
                     self.unet.head_channels

@@ -39,7 +39,7 @@ pub fn plain_layer_norm<const D: usize>(x: Tensor<D>) -> Tensor<D> {
 pub fn norm_groups(channels: usize) -> usize {
     [32, 16, 8, 4, 2, 1]
         .into_iter()
-        .find(|g| channels % g == 0)
+        .find(|g| channels.is_multiple_of(*g))
         .unwrap_or(1)
 }
 
@@ -89,7 +89,7 @@ pub struct Attention {
 impl Attention {
     pub fn new(dim: usize, context_dim: usize, heads: usize, device: &Device) -> Attention {
         assert!(
-            dim % heads == 0,
+            dim.is_multiple_of(heads),
             "attention width {dim} is not divisible by {heads} heads"
         );
         Attention {

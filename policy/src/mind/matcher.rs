@@ -42,7 +42,11 @@ impl DiffMatcher {
     ) -> DiffMatcher {
         let h = config.hidden_dim;
         let heads = (out_dim / 64).max(1);
-        let heads = if out_dim % heads == 0 { heads } else { 1 };
+        let heads = if out_dim.is_multiple_of(heads) {
+            heads
+        } else {
+            1
+        };
         DiffMatcher {
             frame_fc1: linear(frame_features, config.embed_dim, device),
             frame_fc2: linear(config.embed_dim, h, device),

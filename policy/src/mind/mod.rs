@@ -1,4 +1,13 @@
-//! MinD (issue #9).
+//! MinD (Manipulate in Dream): a slow video-diffusion "imagination" (LoDiff-Visual), a matcher
+//! (DiffMatcher) and a fast action-diffusion policy (HiDiff-Policy), on burn's CPU backend.
+//!
+//! - [`config`]: the presets (`tiny`, `small` = MinD-S, `base` = MinD-B) and every option;
+//! - [`schedule`]: both diffusion schedules, DDIM and classifier-free guidance on plain numbers;
+//! - [`layers`]: attention, transformer layers, timestep embeddings, residual blocks;
+//! - [`autoencoder`], [`unet`]: LoDiff-Visual; [`text`]: the instruction encoder;
+//! - [`matcher`]: DiffMatcher; [`dit`]: HiDiff-Policy's DiT;
+//! - [`model`]: the whole model, checkpoints and the inference steps;
+//! - [`policy`]: MinD as a [`crate::Policy`] with dual-rate execution and interventions.
 
 pub mod autoencoder;
 pub mod config;

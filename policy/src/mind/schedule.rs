@@ -1,6 +1,6 @@
 //! The noise schedules and the deterministic sampler of MinD's two diffusion models, on plain
-//! numbers (the networks arrive with the rest of issue #9; these are their exact arithmetic and the
-//! reference the tensor versions are tested against).
+//! numbers: HiDiff's DDIM runs on these directly (its chunk is 16 x 7 values), LoDiff's single
+//! step uses the same alpha-bars on tensors.
 //!
 //! - LoDiff-Visual (DynamiCrafter): 1000 steps, scaled-linear betas 0.00085..0.012, rescaled to a
 //!   zero terminal SNR (Lin et al. 2024, "Common Diffusion Noise Schedules and Sample Steps Are
