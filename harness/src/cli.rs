@@ -46,6 +46,12 @@ pub enum Command {
     Render(crate::render_cmd::RenderArgs),
     /// The tasks: variations, instructions, success conditions and step limits.
     List(crate::list_cmd::ListArgs),
+    /// Expert demonstrations for training: per-step frames, robot state, actions in every action
+    /// mode and keyframe flags, one folder per episode.
+    Collect(crate::collect::CollectArgs),
+    /// Co-train MinD on collected demonstrations (video, action and alignment losses), with a
+    /// loss log, a plot, checkpoints and --resume.
+    Train(crate::train::TrainArgs),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(crate::run::merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
@@ -66,6 +72,8 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::List(args)) => crate::list_cmd::list(args),
         Some(Command::Run(args)) => crate::run::evaluate(*args),
         Some(Command::Merge(args)) => crate::run::merge::merge(args),
+        Some(Command::Collect(args)) => crate::collect::collect(args),
+        Some(Command::Train(args)) => crate::train::train(args),
         Some(Command::Replay(args)) => crate::replay_cmd::replay(args),
         Some(Command::Report(args)) => crate::report_cmd::report(args),
         None => crate::run::evaluate(cli.run),

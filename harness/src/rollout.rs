@@ -98,6 +98,8 @@ pub struct Recording {
     pub video: Option<std::path::PathBuf>,
     /// The policy's checkpoint hash, for the MCAP metadata (empty for policies without one).
     pub checkpoint_hash: String,
+    /// A demonstration folder (`harness collect`): frames, states and actions of every step.
+    pub demo: Option<std::path::PathBuf>,
 }
 
 /// [`rollout`], recording the episode as asked (the cameras are then rendered whatever the policy
@@ -111,7 +113,8 @@ pub fn rollout_recorded(
     recording: &Recording,
 ) -> RolloutResult {
     let record = recording.mcap.as_deref();
-    let recording_any = recording.mcap.is_some() || recording.video.is_some();
+    let recording_any =
+        recording.mcap.is_some() || recording.video.is_some() || recording.demo.is_some();
     let began = Instant::now();
     let mut result = RolloutResult {
         success_once: false,
@@ -203,6 +206,18 @@ pub fn rollout_recorded(
         }
         _ => None,
     };
+    let mut demo = match &recording.demo {
+        Some(dir) => match crate::collect::DemoWriter::create(
+            dir,
+            &recorded_cameras,
+            config.action_mode,
+            config.sim.control_dt(),
+        ) {
+            Ok(d) => Some(d),
+            Err(e) => return fail(result, format!("demonstration: {e}")),
+        },
+        None => None,
+    };
     let mut succeeded = |w: &World| all_hold(&episode.success, w);
     while result.steps < config.max_steps {
         let mut images = Vec::with_capacity(cameras.len());
@@ -239,6 +254,7 @@ pub fn rollout_recorded(
             }
         }
         let t = Instant::now();
+        let physics_before = world.physics_steps();
         let report = world.act(config.action_mode, &action, &mut succeeded);
         result.physics_seconds += t.elapsed().as_secs_f64();
         if let Err(e) = report {
@@ -250,6 +266,19 @@ pub fn rollout_recorded(
             tracing::trace!("step {}: progress {p:.3}", result.steps);
         }
         let success = all_hold(&episode.success, &world);
+        if let Some(d) = demo.as_mut() {
+            let periods =
+                ((world.physics_steps() - physics_before) as usize) / world.config.substeps();
+            if let Err(e) = d.step(
+                &observation,
+                &action,
+                &world.robot_state(),
+                periods,
+                success,
+            ) {
+                return fail(result, format!("demonstration: {e}"));
+            }
+        }
         if let (Some(r), Some(observed)) = (recorder.as_mut(), observed) {
             if let Err(e) = r.step(
                 &observed,
@@ -279,6 +308,11 @@ pub fn rollout_recorded(
     result.sim_time = world.time() - settled_time;
     result.control_steps =
         ((world.physics_steps() - settled_steps) as usize) / world.config.substeps();
+    if let Some(d) = demo {
+        if let Err(e) = d.finish() {
+            return fail(result, format!("demonstration: {e}"));
+        }
+    }
     if let Some(r) = recorder {
         let mut metadata = recording_metadata(start, policy.name(), config, &result);
         metadata.insert("checkpoint_hash".into(), recording.checkpoint_hash.clone());

@@ -9,6 +9,9 @@
 //!
 //! Remote policies arrive with [J] (#11).
 
+/// The ML framework MinD is written in, for the trainer in `harness`.
+pub use burn;
+
 pub mod action;
 pub mod baselines;
 pub mod expert;

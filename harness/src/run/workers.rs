@@ -198,6 +198,7 @@ fn run_one(
             .filter(|r| r.video)
             .map(|_| video_partial.clone()),
         checkpoint_hash: config.checkpoint_hash.clone(),
+        demo: None,
     };
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
         rollout_recorded(&episode, &start, policy, renderer, &rc, &recording)

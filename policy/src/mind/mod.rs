@@ -7,6 +7,7 @@
 //! - [`autoencoder`], [`unet`]: LoDiff-Visual; [`text`]: the instruction encoder;
 //! - [`matcher`]: DiffMatcher; [`dit`]: HiDiff-Policy's DiT;
 //! - [`model`]: the whole model, checkpoints and the inference steps;
+//! - [`train`]: the co-training losses;
 //! - [`policy`]: MinD as a [`crate::Policy`] with dual-rate execution and interventions.
 
 pub mod autoencoder;
@@ -18,4 +19,5 @@ pub mod model;
 pub mod policy;
 pub mod schedule;
 pub mod text;
+pub mod train;
 pub mod unet;

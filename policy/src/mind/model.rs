@@ -106,6 +106,20 @@ impl ParameterCounts {
     }
 }
 
+/// The robot state as the condition token reads it: joints, TCP pose, finger opening (scaled from
+/// 0..0.08 m to about the range of the others).
+pub fn state_features(state: &RobotState) -> [f32; STATE_DIM] {
+    let mut values = [0f32; STATE_DIM];
+    for (v, q) in values
+        .iter_mut()
+        .zip(state.joints.iter().chain(&state.tcp_pose))
+    {
+        *v = *q as f32;
+    }
+    values[STATE_DIM - 1] = (state.gripper_opening * 12.5) as f32;
+    values
+}
+
 /// A LoDiff output: a latent clip [1, C, T, H, W] and the diffusion step it belongs to.
 #[derive(Debug, Clone)]
 pub struct Latent {
@@ -171,8 +185,16 @@ fn schedules(config: &MindConfig) -> (Schedule, Schedule) {
 impl Mind {
     /// A model with random weights drawn from `seed`.
     pub fn random_init(config: MindConfig, seed: u64) -> Result<Mind, MindError> {
+        Mind::random_init_on(config, seed, Device::flex())
+    }
+
+    /// [`Mind::random_init`] on `device` (`Device::flex().autodiff()` to train).
+    pub fn random_init_on(
+        config: MindConfig,
+        seed: u64,
+        device: Device,
+    ) -> Result<Mind, MindError> {
         config.validate().map_err(MindError::Config)?;
-        let device = Device::flex();
         let net = {
             let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
             device.seed(seed);
@@ -199,6 +221,11 @@ impl Mind {
 
     /// Loads `dir/config.json` and `dir/model.safetensors`.
     pub fn load(dir: &Path) -> Result<Mind, MindError> {
+        Mind::load_on(dir, Device::flex())
+    }
+
+    /// [`Mind::load`] onto `device`.
+    pub fn load_on(dir: &Path, device: Device) -> Result<Mind, MindError> {
         let config_path = dir.join(CONFIG_FILE);
         let error = |path: &Path, message: String| MindError::Checkpoint {
             path: path.to_path_buf(),
@@ -228,7 +255,6 @@ impl Mind {
         if !weights.is_file() {
             return Err(error(&weights, "missing".into()));
         }
-        let device = Device::flex();
         let mut net = {
             let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
             MindNet::new(&file.config, &device)
@@ -355,19 +381,32 @@ impl Mind {
         } else {
             noisy
         };
-        let input = Tensor::cat(vec![x_t.clone(), repeated], 1);
+        let input = Tensor::cat(vec![x_t.clone(), repeated.clone()], 1);
         let v = self
             .net
             .unet
             .forward(input, &[t as f32], text.tokens.clone());
         let (a, s) = (ab.sqrt(), (1.0 - ab).sqrt());
+        // Frame 0 is the observation: DynamiCrafter's conditional mask keeps it clean after a step.
+        let observed = |clip: Tensor<5>| {
+            if frames == 1 {
+                return clip;
+            }
+            Tensor::cat(
+                vec![
+                    repeated.clone().slice([0..1, 0..c, 0..1, 0..h, 0..w]),
+                    clip.slice([0..1, 0..c, 1..frames, 0..h, 0..w]),
+                ],
+                2,
+            )
+        };
         match self.config.lodiff.readout {
             Readout::RawV => Latent {
                 clip: v,
                 timestep: t,
             },
             Readout::Denoised => Latent {
-                clip: x_t * a - v * s,
+                clip: observed(x_t * a - v * s),
                 timestep: 0,
             },
             Readout::Step => {
@@ -376,7 +415,7 @@ impl Mind {
                 let x0 = x_t.clone() * a - v.clone() * s;
                 let eps = x_t * s + v * a;
                 Latent {
-                    clip: x0 * ab_prev.sqrt() + eps * (1.0 - ab_prev).sqrt(),
+                    clip: observed(x0 * ab_prev.sqrt() + eps * (1.0 - ab_prev).sqrt()),
                     timestep: previous,
                 }
             }
@@ -392,11 +431,7 @@ impl Mind {
 
     /// The condition features: the robot state and the pooled instruction, [1, STATE_DIM + width].
     pub fn condition(&self, state: &RobotState, text: &TextFeatures) -> Tensor<2> {
-        let mut values: Vec<f32> = state.joints.iter().map(|&q| q as f32).collect();
-        values.extend(state.tcp_pose.iter().map(|&v| v as f32));
-        // The opening (0..0.08 m) scaled to about the range of the other features.
-        values.push((state.gripper_opening * 12.5) as f32);
-        let state = from_vec(values, [1, STATE_DIM], &self.device);
+        let state = from_vec(state_features(state).to_vec(), [1, STATE_DIM], &self.device);
         Tensor::cat(vec![state, text.pooled.clone()], 1)
     }
 

@@ -1,0 +1,380 @@
+//! `harness collect`: expert demonstrations for training, one folder per episode, written as each
+//! finishes, so that a dataset trains without being loaded into memory and a killed collection keeps
+//! every finished episode.
+//!
+//! ```text
+//! DIR/manifest.json                 format "harness-demos/1": settings and the finished episodes
+//! DIR/<task>[-<variation>]-e<NNN>/
+//!     episode.json                  task, variation, seed, instruction, action mode, steps, success
+//!     steps.jsonl                   one JSON object per action: the robot state before it, the action
+//!                                   as executed, its equivalent in every action mode, a keyframe flag
+//!     <camera>/<step:06>.png        each camera's RGB frame before the action (128x128 by default)
+//! ```
+//!
+//! Actions in every mode are derived from the commanded joint and TCP targets before and after
+//! each action: `joint_position` = the joint targets after, `joint_position_delta` = their change,
+//! `joint_velocity` = the change over the action's duration, `ee_pose` = the commanded TCP pose
+//! after, `ee_delta` = its translation and extrinsic roll/pitch/yaw change; all with the action's
+//! gripper value. A step is a keyframe when the gripper command changes, the arm comes to rest
+//! (every joint slower than 0.1 rad/s), or the episode ends (PerAct's heuristic); in `ee_pose`
+//! every action is a keyframe.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use clap::Args;
+use nalgebra::{Quaternion, UnitQuaternion};
+use policy::{ActionMode, Observation, RobotState};
+use serde::{Deserialize, Serialize};
+
+use crate::failure::Failure;
+use crate::render::image::rgb_png;
+use crate::rollout::{episode_start, rollout_recorded, Recording, RolloutConfig};
+use crate::sim::SimConfig;
+
+pub const FORMAT: &str = "harness-demos/1";
+
+#[derive(Debug, Args)]
+pub struct CollectArgs {
+    /// Task to collect (repeatable): a name from `harness list`, or `all`, `rlbench`, `real`.
+    #[arg(long = "task", value_name = "TASK", required = true)]
+    pub tasks: Vec<String>,
+    /// Successful demonstrations per task (the paper uses 100); variations take turns.
+    #[arg(long, default_value_t = 100)]
+    pub episodes: usize,
+    #[arg(long, value_name = "DIR")]
+    pub out: PathBuf,
+    /// Base seed; demonstration seeds are drawn apart from evaluation seeds.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// The action mode the expert acts in [default: the task's own: ee_pose (keyframes) for
+    /// RLBench, ee_delta for the real-world tasks, as the paper trains].
+    #[arg(long)]
+    pub action_mode: Option<String>,
+    /// Cameras saved each step, comma-separated.
+    #[arg(long, default_value = "front,wrist")]
+    pub cameras: String,
+    #[arg(long, default_value_t = 128)]
+    pub image_size: u32,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DemoEpisode {
+    /// The episode's folder, relative to the dataset.
+    pub dir: String,
+    pub task: String,
+    pub variation: usize,
+    pub variation_name: String,
+    pub seed: u64,
+    pub instruction: String,
+    pub action_mode: ActionMode,
+    pub steps: usize,
+    pub success: bool,
+}
+
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct Manifest {
+    pub format: String,
+    pub cameras: Vec<String>,
+    pub image_size: u32,
+    pub control_dt: f64,
+    pub harness_version: String,
+    pub episodes: Vec<DemoEpisode>,
+}
+
+/// One line of `steps.jsonl`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct DemoStep {
+    pub step: usize,
+    pub time: f64,
+    pub state: RobotState,
+    /// The action as executed, in the episode's mode.
+    pub action: Vec<f64>,
+    pub joint_velocity: Vec<f64>,
+    pub joint_position: Vec<f64>,
+    pub joint_position_delta: Vec<f64>,
+    pub ee_delta: Vec<f64>,
+    pub ee_pose: Vec<f64>,
+    pub keyframe: bool,
+    /// The task's success conditions held after the action.
+    pub success: bool,
+}
+
+impl DemoStep {
+    /// The action in `mode`'s units.
+    pub fn action_in(&self, mode: ActionMode) -> &[f64] {
+        match mode {
+            ActionMode::JointVelocity => &self.joint_velocity,
+            ActionMode::JointPosition => &self.joint_position,
+            ActionMode::JointPositionDelta => &self.joint_position_delta,
+            ActionMode::EeDelta => &self.ee_delta,
+            ActionMode::EePose => &self.ee_pose,
+        }
+    }
+}
+
+/// Writes one episode's folder while it runs (used by the rollout loop).
+pub struct DemoWriter {
+    dir: PathBuf,
+    steps: BufWriter<File>,
+    mode: ActionMode,
+    control_dt: f64,
+    last_gripper: Option<bool>,
+}
+
+fn io(path: &Path, e: std::io::Error) -> String {
+    format!("{}: {e}", path.display())
+}
+
+fn quaternion(pose: &[f64; 7]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(pose[3], pose[4], pose[5], pose[6]))
+}
+
+impl DemoWriter {
+    pub fn create(
+        dir: &Path,
+        cameras: &[String],
+        mode: ActionMode,
+        control_dt: f64,
+    ) -> Result<DemoWriter, String> {
+        for camera in cameras {
+            let d = dir.join(camera);
+            std::fs::create_dir_all(&d).map_err(|e| io(&d, e))?;
+        }
+        let path = dir.join("steps.jsonl");
+        let file = File::create(&path).map_err(|e| io(&path, e))?;
+        Ok(DemoWriter {
+            dir: dir.to_path_buf(),
+            steps: BufWriter::new(file),
+            mode,
+            control_dt,
+            last_gripper: None,
+        })
+    }
+
+    /// The observation before `action`, the robot after it, how many control periods it took.
+    pub fn step(
+        &mut self,
+        observation: &Observation,
+        action: &[f64],
+        after: &RobotState,
+        control_periods: usize,
+        success: bool,
+    ) -> Result<(), String> {
+        for image in &observation.images {
+            let path = self
+                .dir
+                .join(&image.camera)
+                .join(format!("{:06}.png", observation.step));
+            let png = rgb_png(image.width, image.height, &image.rgb).map_err(|e| io(&path, e))?;
+            std::fs::write(&path, png).map_err(|e| io(&path, e))?;
+        }
+        let before = &observation.state;
+        let gripper = *action.last().unwrap_or(&1.0);
+        let open = policy::action::gripper_open(gripper);
+        let duration = (control_periods.max(1)) as f64 * self.control_dt;
+        let delta: Vec<f64> = (0..7)
+            .map(|i| after.joint_command[i] - before.joint_command[i])
+            .collect();
+        let with_gripper = |mut v: Vec<f64>| {
+            v.push(gripper);
+            v
+        };
+        let (b, a) = (&before.tcp_command, &after.tcp_command);
+        let rotation = quaternion(a) * quaternion(b).inverse();
+        let (roll, pitch, yaw) = rotation.euler_angles();
+        let at_rest = after.joint_velocities.iter().all(|v| v.abs() < 0.1);
+        let keyframe = self.mode == ActionMode::EePose
+            || self.last_gripper.is_some_and(|g| g != open)
+            || at_rest
+            || success;
+        self.last_gripper = Some(open);
+        let step = DemoStep {
+            step: observation.step,
+            time: observation.time,
+            state: before.clone(),
+            action: action.to_vec(),
+            joint_velocity: with_gripper(delta.iter().map(|d| d / duration).collect()),
+            joint_position: with_gripper(after.joint_command.to_vec()),
+            joint_position_delta: with_gripper(delta.clone()),
+            ee_delta: with_gripper(vec![
+                a[0] - b[0],
+                a[1] - b[1],
+                a[2] - b[2],
+                roll,
+                pitch,
+                yaw,
+            ]),
+            ee_pose: with_gripper(a.to_vec()),
+            keyframe,
+            success,
+        };
+        let line = serde_json::to_string(&step).expect("a step serialises");
+        writeln!(self.steps, "{line}").map_err(|e| io(&self.dir, e))
+    }
+
+    pub fn finish(mut self) -> Result<(), String> {
+        self.steps.flush().map_err(|e| io(&self.dir, e))
+    }
+}
+
+/// Reads a dataset's manifest.
+pub fn read_manifest(dir: &Path) -> Result<Manifest, String> {
+    let path = dir.join("manifest.json");
+    let text = std::fs::read_to_string(&path).map_err(|e| {
+        format!(
+            "{}: {e} (a dataset is a folder `harness collect` wrote)",
+            path.display()
+        )
+    })?;
+    let manifest: Manifest =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    if manifest.format != FORMAT {
+        return Err(format!(
+            "{}: format {:?}, expected {FORMAT:?}",
+            path.display(),
+            manifest.format
+        ));
+    }
+    Ok(manifest)
+}
+
+/// Reads an episode's steps.
+pub fn read_steps(dir: &Path) -> Result<Vec<DemoStep>, String> {
+    let path = dir.join("steps.jsonl");
+    let text = std::fs::read_to_string(&path).map_err(|e| io(&path, e))?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| format!("{} line {}: {e}", path.display(), i + 1))
+        })
+        .collect()
+}
+
+fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), Failure> {
+    let path = dir.join("manifest.json");
+    let partial = dir.join("manifest.json.partial");
+    let json = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
+    std::fs::write(&partial, json + "\n")
+        .and_then(|_| std::fs::rename(&partial, &path))
+        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
+}
+
+pub fn collect(args: CollectArgs) -> Result<(), Failure> {
+    let tasks = crate::run::config::expand_tasks(&args.tasks)?;
+    if args.episodes == 0 {
+        return Err(Failure::Input("--episodes must be at least 1".into()));
+    }
+    let forced_mode = args
+        .action_mode
+        .as_deref()
+        .map(crate::run::config::parse_action_mode)
+        .transpose()?;
+    let cameras = crate::run::config::parse_cameras(&args.cameras);
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| Failure::Input(format!("--out {}: {e}", args.out.display())))?;
+    let sim = SimConfig::default();
+    let mut manifest = Manifest {
+        format: FORMAT.into(),
+        cameras: cameras.clone(),
+        image_size: args.image_size,
+        control_dt: sim.control_dt(),
+        harness_version: env!("CARGO_PKG_VERSION").into(),
+        episodes: Vec::new(),
+    };
+    let gpu = crate::render::gpu::open(None).map_err(|e| {
+        Failure::Negative(format!(
+            "cannot render the cameras ({e}); install a GPU driver or Mesa"
+        ))
+    })?;
+    let mut renderer = crate::render::Renderer::new(gpu);
+    let mut expert = policy::expert::Expert::new();
+    for name in &tasks {
+        let task = crate::list_cmd::find_task(name)?;
+        let mode = forced_mode.unwrap_or_else(|| task.default_action_mode());
+        let (mut kept, mut failed, mut attempt) = (0usize, 0usize, 0usize);
+        while kept < args.episodes {
+            if attempt >= 3 * args.episodes + 10 {
+                return Err(Failure::Negative(format!(
+                    "{name}: the expert failed {failed} of {attempt} demonstrations in {}",
+                    mode.name()
+                )));
+            }
+            let variation = attempt % task.variations();
+            // Demonstration seeds come from another stream than evaluation seeds (run 1000+).
+            let seed = crate::run::plan::episode_seed(args.seed, name, variation, 1000, attempt);
+            attempt += 1;
+            let episode = tasks::episode(task.as_ref(), variation, seed).map_err(Failure::Input)?;
+            let config = RolloutConfig {
+                action_mode: mode,
+                max_steps: task.step_limit(mode),
+                cameras: cameras.clone(),
+                image_size: args.image_size,
+                sim: sim.clone(),
+                continue_after_success: false,
+                force_render: true,
+            };
+            let start = episode_start(task.as_ref(), variation, seed, &episode, &config);
+            let suffix = if task.variations() > 1 {
+                format!("-{}", task.variation_name(variation))
+            } else {
+                String::new()
+            };
+            let dir_name = format!("{name}{suffix}-e{kept:03}");
+            let dir = args.out.join(&dir_name);
+            let recording = Recording {
+                demo: Some(dir.clone()),
+                ..Recording::default()
+            };
+            let result = rollout_recorded(
+                &episode,
+                &start,
+                &mut expert,
+                Some(&mut renderer),
+                &config,
+                &recording,
+            );
+            if !result.success_once {
+                failed += 1;
+                let _ = std::fs::remove_dir_all(&dir);
+                tracing::warn!(
+                    "{name} seed {seed}: the expert did not succeed ({:?}); drawing another seed",
+                    result.error
+                );
+                continue;
+            }
+            let record = DemoEpisode {
+                dir: dir_name,
+                task: name.clone(),
+                variation,
+                variation_name: task.variation_name(variation),
+                seed,
+                instruction: episode.instruction.clone(),
+                action_mode: mode,
+                steps: result.steps,
+                success: true,
+            };
+            let json = serde_json::to_string_pretty(&record).expect("serialisable");
+            std::fs::write(dir.join("episode.json"), json + "\n")
+                .map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))?;
+            manifest.episodes.push(record);
+            write_manifest(&args.out, &manifest)?;
+            kept += 1;
+            eprintln!(
+                "[{name} {kept}/{}] seed {seed}: {} actions",
+                args.episodes, result.steps
+            );
+        }
+    }
+    let steps: usize = manifest.episodes.iter().map(|e| e.steps).sum();
+    println!(
+        "{} demonstrations ({steps} actions, {} cameras at {}px) in {}",
+        manifest.episodes.len(),
+        cameras.len(),
+        args.image_size,
+        args.out.display()
+    );
+    Ok(())
+}

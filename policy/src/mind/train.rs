@@ -1,0 +1,245 @@
+//! MinD's co-training objective (the paper's Eq. 3 and its Method section) on one batch:
+//! L = lambda_v L_video + lambda_a L_action + lambda_align L_align (+ the autoencoder's own
+//! reconstruction and KL terms, since no pretrained autoencoder exists to freeze).
+//!
+//! - L_video: LoDiff's v-prediction MSE on future frames of the clip, frame 0 kept clean (the
+//!   conditional mask), t ~ U{0..T'}, over the zero-terminal-SNR schedule;
+//! - L_action: HiDiff's epsilon MSE on the action chunk, t ~ U{0..100} over the cosine schedule,
+//!   with CogACT's condition dropout (0.1: the null condition) and MinD's video dropout (0.2:
+//!   zeroed tokens), conditioned on z_t = phi(v_t, t) of the same noisy clip;
+//! - L_align (diffusion forcing): ||phi(v_t, t) - sg(phi(v_0, 0))||^2.
+//!
+//! The two diffusion models draw their timesteps from their own schedules. Each term is returned
+//! with its value so that the trainer logs them apart; ablations zero their weight (and
+//! `use_video = false` removes the video pathway: the action-only baseline).
+
+use burn::tensor::{Device, Tensor};
+use robots::random::{index, unit_interval, ChaCha8Rng};
+use serde::{Deserialize, Serialize};
+
+use super::layers::from_vec;
+use super::model::Mind;
+
+/// One training batch, already normalised: frames in [-1, 1], actions in [-1, 1].
+pub struct Batch {
+    /// [B, T, 3, H, W]: the observation and the future frames of each clip.
+    pub frames: Tensor<5>,
+    pub instructions: Vec<String>,
+    /// [B, STATE_DIM].
+    pub states: Tensor<2>,
+    /// [B, chunk, A].
+    pub actions: Tensor<3>,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct LossWeights {
+    pub video: f64,
+    pub action: f64,
+    pub align: f64,
+    /// The autoencoder's reconstruction MSE (on frame 0) and its KL term.
+    pub reconstruction: f64,
+    pub kl: f64,
+    /// Probability of the null condition, and of zeroed video tokens, per sample.
+    pub condition_dropout: f64,
+    pub video_dropout: f64,
+    /// The video pathway at all (false: the action-only ablation).
+    pub use_video: bool,
+}
+
+impl Default for LossWeights {
+    fn default() -> Self {
+        LossWeights {
+            video: 1.0,
+            action: 1.0,
+            align: 0.1,
+            reconstruction: 1.0,
+            kl: 1e-6,
+            condition_dropout: 0.1,
+            video_dropout: 0.2,
+            use_video: true,
+        }
+    }
+}
+
+/// The terms' values (unweighted) and the weighted total.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct LossValues {
+    pub total: f64,
+    pub video: f64,
+    pub action: f64,
+    pub align: f64,
+    pub reconstruction: f64,
+    pub kl: f64,
+}
+
+fn mse<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> Tensor<1> {
+    (a - b).powi_scalar(2).mean()
+}
+
+fn scalar(x: &Tensor<1>) -> f64 {
+    x.clone().into_scalar::<f32>() as f64
+}
+
+/// Per-sample values broadcast as [B, 1, ..., 1].
+fn per_sample<const D: usize>(values: &[f64], device: &Device) -> Tensor<D> {
+    let mut shape = [1usize; D];
+    shape[0] = values.len();
+    from_vec(values.iter().map(|&v| v as f32).collect(), shape, device)
+}
+
+/// The loss of `batch` (a graph to call `backward` on) and its terms' values. All randomness
+/// (timesteps, noise, dropout) comes from `rng`.
+pub fn losses(
+    mind: &Mind,
+    batch: &Batch,
+    weights: &LossWeights,
+    rng: &mut ChaCha8Rng,
+) -> (Tensor<1>, LossValues) {
+    let device = &mind.device;
+    let net = &mind.net;
+    let [b, frames, _, height, width] = batch.frames.dims();
+    let text = net.text.forward(
+        &batch
+            .instructions
+            .iter()
+            .map(String::as_str)
+            .collect::<Vec<_>>(),
+        device,
+    );
+    let mut values = LossValues::default();
+    let mut total: Option<Tensor<1>> = None;
+    let mut add = |term: Tensor<1>, weight: f64, slot: &mut f64| {
+        *slot = scalar(&term);
+        if weight != 0.0 {
+            let weighted = term * weight;
+            total = Some(match total.take() {
+                Some(t) => t + weighted,
+                None => weighted,
+            });
+        }
+    };
+
+    let tokens = if weights.use_video {
+        // The autoencoder: every frame encoded (sampled from its Gaussian), frame 0 decoded.
+        let images = batch.frames.clone().reshape([b * frames, 3, height, width]);
+        let (mean, logvar) = net.autoencoder.encode_distribution(images);
+        let [_, c, h, w] = mean.dims();
+        let eps = mind.gaussian([b * frames, c, h, w], rng);
+        let sampled =
+            (mean.clone() + (logvar.clone() * 0.5).exp() * eps) * net.autoencoder.scale_factor;
+        let kl = ((mean.powi_scalar(2) + logvar.clone().exp() - logvar - 1.0) * 0.5).mean();
+        let first = sampled
+            .clone()
+            .reshape([b, frames, c, h, w])
+            .slice([0..b, 0..1, 0..c, 0..h, 0..w])
+            .reshape([b, c, h, w]);
+        let target = batch
+            .frames
+            .clone()
+            .slice([0..b, 0..1, 0..3, 0..height, 0..width])
+            .reshape([b, 3, height, width]);
+        add(
+            mse(net.autoencoder.decode(first), target),
+            weights.reconstruction,
+            &mut values.reconstruction,
+        );
+        add(kl, weights.kl, &mut values.kl);
+
+        // LoDiff: v-prediction on the clip (latents detached: the autoencoder learns to
+        // reconstruct, not to ease the diffusion loss).
+        let v0 = sampled
+            .detach()
+            .reshape([b, frames, c, h, w])
+            .swap_dims(1, 2);
+        let schedule = &mind.lodiff_schedule;
+        let steps: Vec<usize> = (0..b).map(|_| index(rng, schedule.steps())).collect();
+        let ab: Vec<f64> = steps.iter().map(|&t| schedule.alphas_cumprod[t]).collect();
+        let a = per_sample::<5>(&ab.iter().map(|v| v.sqrt()).collect::<Vec<_>>(), device);
+        let s = per_sample::<5>(
+            &ab.iter().map(|v| (1.0 - v).sqrt()).collect::<Vec<_>>(),
+            device,
+        );
+        let noise = mind.gaussian([b, c, frames, h, w], rng);
+        let noisy = v0.clone() * a.clone() + noise.clone() * s.clone();
+        let observed = v0.clone().slice([0..b, 0..c, 0..1, 0..h, 0..w]);
+        let x_t = if frames > 1 {
+            Tensor::cat(
+                vec![
+                    observed.clone(),
+                    noisy.slice([0..b, 0..c, 1..frames, 0..h, 0..w]),
+                ],
+                2,
+            )
+        } else {
+            noisy
+        };
+        let input = Tensor::cat(vec![x_t.clone(), observed.repeat_dim(2, frames)], 1);
+        let timesteps: Vec<f32> = steps.iter().map(|&t| t as f32).collect();
+        let v_pred = net.unet.forward(input, &timesteps, text.tokens.clone());
+        let v_target = noise * a - v0.clone() * s;
+        let future = |x: Tensor<5>| {
+            let start = if frames > 1 { 1 } else { 0 };
+            x.slice([0..b, 0..c, start..frames, 0..h, 0..w])
+        };
+        add(
+            mse(future(v_pred), future(v_target)),
+            weights.video,
+            &mut values.video,
+        );
+
+        // DiffMatcher on the noisy clip, aligned to its clean clip (diffusion forcing).
+        let z_t = net.matcher.forward(x_t, &steps);
+        let z_0 = net.matcher.forward(v0, &vec![0; b]).detach();
+        add(mse(z_t.clone(), z_0), weights.align, &mut values.align);
+        let keep: Vec<f64> = (0..b)
+            .map(|_| {
+                if unit_interval(rng) < weights.video_dropout {
+                    0.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        z_t * per_sample::<3>(&keep, device)
+    } else {
+        let [tokens, hidden] = [mind.config.matcher.tokens, mind.config.dit.hidden];
+        let count = if mind.config.matcher.query_tokens {
+            tokens
+        } else {
+            frames
+        };
+        Tensor::zeros([b, count, hidden], device)
+    };
+
+    // HiDiff: epsilon prediction on the chunk.
+    let schedule = &mind.hidiff_schedule;
+    let [_, chunk, dim] = batch.actions.dims();
+    let steps: Vec<usize> = (0..b).map(|_| index(rng, schedule.steps())).collect();
+    let ab: Vec<f64> = steps.iter().map(|&t| schedule.alphas_cumprod[t]).collect();
+    let a = per_sample::<3>(&ab.iter().map(|v| v.sqrt()).collect::<Vec<_>>(), device);
+    let s = per_sample::<3>(
+        &ab.iter().map(|v| (1.0 - v).sqrt()).collect::<Vec<_>>(),
+        device,
+    );
+    let noise = mind.gaussian([b, chunk, dim], rng);
+    let noisy = batch.actions.clone() * a + noise.clone() * s;
+    let condition = Tensor::cat(vec![batch.states.clone(), text.pooled], 1);
+    let keep: Vec<f64> = (0..b)
+        .map(|_| {
+            if unit_interval(rng) < weights.condition_dropout {
+                0.0
+            } else {
+                1.0
+            }
+        })
+        .collect();
+    let keep = per_sample::<2>(&keep, device);
+    let condition = condition * keep.clone() + net.dit.null_condition(b) * (keep.neg() + 1.0);
+    let timesteps: Vec<f32> = steps.iter().map(|&t| t as f32).collect();
+    let predicted = net.dit.forward(noisy, &timesteps, condition, tokens);
+    add(mse(predicted, noise), weights.action, &mut values.action);
+
+    let total = total.expect("at least the action loss has weight");
+    values.total = scalar(&total);
+    (total, values)
+}

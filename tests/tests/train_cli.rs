@@ -1,0 +1,155 @@
+//! `harness collect` then `harness train` through the binary: the dataset format, a short
+//! co-training run whose loss goes down, checkpoints, `--resume`, an ablation, and the trained
+//! checkpoint evaluated by `--policy mind`.
+
+use std::path::Path;
+
+use e2e::{harness, stderr, stdout};
+
+fn run_ok(args: &[&str]) -> String {
+    let output = harness(args);
+    assert!(
+        output.status.success(),
+        "harness {args:?} failed: {}",
+        stderr(&output)
+    );
+    stdout(&output)
+}
+
+/// (step, total, video, action, align) per line of train_log.csv.
+fn log(dir: &Path) -> Vec<Vec<f64>> {
+    std::fs::read_to_string(dir.join("train_log.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        .collect()
+}
+
+fn mean(rows: &[Vec<f64>], column: usize) -> f64 {
+    rows.iter().map(|r| r[column]).sum::<f64>() / rows.len() as f64
+}
+
+#[test]
+fn collect_then_train_lowers_the_loss_and_resumes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let data = tmp.path().join("demos");
+    let d = data.to_str().unwrap();
+    run_ok(&[
+        "collect",
+        "--task",
+        "close_box",
+        "--episodes",
+        "2",
+        "--cameras",
+        "front",
+        "--out",
+        d,
+    ]);
+    let manifest: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data.join("manifest.json")).unwrap())
+            .unwrap();
+    assert_eq!(manifest["format"], "harness-demos/1");
+    let episodes = manifest["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 2);
+    let first = data.join(episodes[0]["dir"].as_str().unwrap());
+    let steps = std::fs::read_to_string(first.join("steps.jsonl")).unwrap();
+    let line: serde_json::Value = serde_json::from_str(steps.lines().next().unwrap()).unwrap();
+    for mode in [
+        "joint_velocity",
+        "joint_position",
+        "joint_position_delta",
+        "ee_delta",
+        "ee_pose",
+    ] {
+        assert!(line[mode].is_array(), "{mode} missing from {line}");
+    }
+    assert_eq!(line["keyframe"], true, "every ee_pose action is a keyframe");
+    assert!(first.join("front/000000.png").is_file());
+
+    let ckpt = tmp.path().join("ckpt");
+    let c = ckpt.to_str().unwrap();
+    let train = [
+        "train", "--data", d, "--out", c, "--batch", "2", "--lr", "1e-3", "--warmup", "2",
+    ];
+    let out = run_ok(&[&train[..], &["--steps", "24", "--checkpoint-every", "12"]].concat());
+    assert!(out.contains("samples/s"), "{out}");
+    let rows = log(&ckpt);
+    assert_eq!(rows.len(), 24);
+    let (early, late) = (mean(&rows[..6], 2), mean(&rows[18..], 2));
+    assert!(late < early, "the loss went from {early} to {late}");
+    for file in [
+        "config.json",
+        "model.safetensors",
+        "optimizer.bpk",
+        "train_state.json",
+        "train_loss.png",
+    ] {
+        assert!(ckpt.join(file).is_file(), "{file} missing");
+    }
+    let png = png::Decoder::new(std::io::BufReader::new(
+        std::fs::File::open(ckpt.join("train_loss.png")).unwrap(),
+    ));
+    let info = png.read_info().unwrap();
+    assert_eq!((info.info().width, info.info().height), (720, 400));
+
+    run_ok(&[&train[..], &["--steps", "28", "--resume"]].concat());
+    let resumed = log(&ckpt);
+    assert_eq!(resumed.len(), 28);
+    assert_eq!(resumed[24][0], 25.0, "resumed at step 25");
+
+    // The trained checkpoint drives episodes; results carry its hash.
+    let run = tmp.path().join("run");
+    run_ok(&[
+        "--task",
+        "close_box",
+        "--policy",
+        "mind",
+        "--checkpoint",
+        c,
+        "--trials",
+        "1",
+        "--max-steps",
+        "3",
+        "--cameras",
+        "front",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    let csv = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
+    assert!(csv.contains(",mind,"), "{csv}");
+
+    // The action-only ablation trains HiDiff alone.
+    let ablation = tmp.path().join("action-only");
+    run_ok(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        ablation.to_str().unwrap(),
+        "--steps",
+        "3",
+        "--batch",
+        "2",
+        "--ablation",
+        "action-only",
+    ]);
+    assert!(log(&ablation)
+        .iter()
+        .all(|r| r[3] == 0.0 && r[5] == 0.0 && r[4] > 0.0));
+
+    // Bad input names itself.
+    let output = harness(&[
+        "train",
+        "--data",
+        tmp.path().join("nothing").to_str().unwrap(),
+        "--out",
+        c,
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("manifest.json"),
+        "{}",
+        stderr(&output)
+    );
+}
