@@ -13,11 +13,11 @@ use clap::{Args, ValueEnum};
 use nalgebra::{Quaternion, UnitQuaternion};
 use policy::burn::optim::grad_clipping::GradientClippingConfig;
 use policy::burn::optim::{AdamWConfig, GradientsParams};
-use policy::burn::tensor::Device;
+use policy::burn::tensor::{Device, Tensor};
 use policy::mind::config::{ActionSpace, MindConfig, STATE_DIM};
 use policy::mind::layers::from_vec;
 use policy::mind::model::{state_features, Mind};
-use policy::mind::train::{losses, Batch, LossValues, LossWeights};
+use policy::mind::train::{autoencoder_losses, losses, Batch, LossValues, LossWeights};
 use policy::ActionMode;
 use robots::random::{index, uniform, ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -75,6 +75,12 @@ pub struct TrainArgs {
     /// Steps between LoDiff's frames [default: 1 keyframe in ee_pose, 4 actions otherwise].
     #[arg(long)]
     pub frame_stride: Option<usize>,
+    /// Stage one: steps training the autoencoder alone (on 64-pixel crops of augmented single
+    /// frames, `--batch` times T per step); it is then frozen and every frame's latent computed once, so that the
+    /// co-training steps run on latents (latent diffusion's recipe, and the paper's frozen
+    /// first stage). 0: the autoencoder trains inside every co-training step instead.
+    #[arg(long, default_value_t = 300)]
+    pub autoencoder_steps: usize,
     /// Steps between checkpoints (one is always written at the end).
     #[arg(long, default_value_t = 500)]
     pub checkpoint_every: usize,
@@ -205,6 +211,9 @@ struct Sampler<'a> {
     stride: usize,
     side: usize,
     cache: HashMap<PathBuf, Vec<u8>>,
+    /// Frozen-autoencoder latents [C, h, w] of every (episode, step)'s front frame.
+    latents: HashMap<(usize, usize), Vec<f32>>,
+    latent_shape: [usize; 3],
 }
 
 impl Sampler<'_> {
@@ -232,9 +241,64 @@ impl Sampler<'_> {
         Ok(rgb)
     }
 
+    /// Augmented single frames, random `window`-pixel crops of them [N, 3, window, window] (stage
+    /// one: the autoencoder is convolutional, so crops train it at a fraction of the cost).
+    fn frames(
+        &mut self,
+        count: usize,
+        window: usize,
+        rng: &mut ChaCha8Rng,
+        device: &Device,
+    ) -> Result<Tensor<4>, Failure> {
+        let side = self.side;
+        let window = window.min(side);
+        let mut pixels = Vec::with_capacity(count * 3 * window * window);
+        for _ in 0..count {
+            let (e, t) = self.index[index(rng, self.index.len())];
+            let crop = (side as f64 * uniform(rng, 0.9, 1.0)).round() as usize;
+            let (x0, y0) = (index(rng, side - crop + 1), index(rng, side - crop + 1));
+            let (gain, bias) = (uniform(rng, 0.8, 1.2), uniform(rng, -0.1, 0.1));
+            let rgb = self.frame(e, self.episodes[e].steps[t].step)?;
+            let full = augmented(&rgb, side, crop, x0, y0, gain, bias);
+            let (wx, wy) = (index(rng, side - window + 1), index(rng, side - window + 1));
+            for c in 0..3 {
+                for y in wy..wy + window {
+                    let row = c * side * side + y * side;
+                    pixels.extend_from_slice(&full[row + wx..row + wx + window]);
+                }
+            }
+        }
+        Ok(from_vec(pixels, [count, 3, window, window], device))
+    }
+
+    /// Encodes every front frame once with the (now frozen) autoencoder's mean.
+    fn cache_latents(&mut self, mind: &Mind) -> Result<(), Failure> {
+        let side = self.side;
+        let all: Vec<(usize, usize)> = self.index.clone();
+        for group in all.chunks(32) {
+            let mut pixels = Vec::with_capacity(group.len() * 3 * side * side);
+            for &(e, t) in group {
+                let rgb = self.frame(e, self.episodes[e].steps[t].step)?;
+                pixels.extend(augmented(&rgb, side, side, 0, 0, 1.0, 0.0));
+            }
+            let images = from_vec(pixels, [group.len(), 3, side, side], &mind.device);
+            let latents = mind.net.autoencoder.encode(images).detach();
+            let [_, c, h, w] = latents.dims();
+            self.latent_shape = [c, h, w];
+            let size = c * h * w;
+            let values = policy::mind::layers::to_vec(latents);
+            for (i, key) in group.iter().enumerate() {
+                self.latents
+                    .insert(*key, values[i * size..(i + 1) * size].to_vec());
+            }
+        }
+        Ok(())
+    }
+
     fn batch(
         &mut self,
         size: usize,
+        use_latents: bool,
         rng: &mut ChaCha8Rng,
         device: &Device,
     ) -> Result<Batch, Failure> {
@@ -250,8 +314,12 @@ impl Sampler<'_> {
             let (gain, bias) = (uniform(rng, 0.8, 1.2), uniform(rng, -0.1, 0.1));
             for k in 0..frames {
                 let at = (t + k * self.stride).min(steps.len() - 1);
-                let rgb = self.frame(e, steps[at].step)?;
-                pixels.extend(augmented(&rgb, side, crop, x0, y0, gain, bias));
+                if use_latents {
+                    pixels.extend(self.latents[&(e, at)].iter().copied());
+                } else {
+                    let rgb = self.frame(e, steps[at].step)?;
+                    pixels.extend(augmented(&rgb, side, crop, x0, y0, gain, bias));
+                }
             }
             states.extend(state_features(&self.episodes[e].steps[t].state));
             let steps = &self.episodes[e].steps;
@@ -281,8 +349,20 @@ impl Sampler<'_> {
             }
             instructions.push(self.episodes[e].instruction.clone());
         }
+        let [c, h, w] = self.latent_shape;
+        let (frames_tensor, latents) = if use_latents {
+            // [B, T, C, h, w] -> [B, C, T, h, w]
+            let clips: Tensor<5> = from_vec(pixels, [size, frames, c, h, w], device);
+            (None, Some(clips.swap_dims(1, 2)))
+        } else {
+            (
+                Some(from_vec(pixels, [size, frames, 3, side, side], device)),
+                None,
+            )
+        };
         Ok(Batch {
-            frames: from_vec(pixels, [size, frames, 3, side, side], device),
+            frames: frames_tensor,
+            latents,
             instructions,
             states: from_vec(states, [size, STATE_DIM], device),
             actions: from_vec(actions, [size, chunk, dim], device),
@@ -292,6 +372,8 @@ impl Sampler<'_> {
 
 #[derive(Debug, Serialize, Deserialize)]
 struct TrainState {
+    #[serde(default)]
+    autoencoder_step: usize,
     step: usize,
     seconds: f64,
     samples: usize,
@@ -307,7 +389,8 @@ fn learning_rate(args: &TrainArgs, step: usize) -> f64 {
     args.lr * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()))
 }
 
-const LOG_HEADER: &str = "step,lr,total,video,action,align,reconstruction,kl,samples_per_s";
+/// `stage`: 1 for the autoencoder alone, 2 for co-training; `step` counts within the stage.
+const LOG_HEADER: &str = "step,lr,total,video,action,align,reconstruction,kl,samples_per_s,stage";
 
 pub fn train(args: TrainArgs) -> Result<(), Failure> {
     if args.steps == 0 || args.batch == 0 {
@@ -379,6 +462,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         (
             mind,
             TrainState {
+                autoencoder_step: 0,
                 step: 0,
                 seconds: 0.0,
                 samples: 0,
@@ -404,6 +488,8 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         stride,
         side,
         cache: HashMap::new(),
+        latents: HashMap::new(),
+        latent_shape: [0; 3],
     };
     eprintln!(
         "training MinD {} on {} episodes ({} samples, {}) for {} steps of {}; ablation {:?}",
@@ -419,13 +505,69 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         .append(true)
         .open(&log_path)
         .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))?;
+    let mut write_log = |step: usize, lr: f64, v: &LossValues, rate: f64, stage: u8| {
+        writeln!(
+            log,
+            "{step},{lr:.3e},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{rate:.2},{stage}",
+            v.total, v.video, v.action, v.align, v.reconstruction, v.kl
+        )
+        .and_then(|_| log.flush())
+        .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))
+    };
+    let two_stage = weights.use_video && args.autoencoder_steps > 0;
+    // Every step's randomness from (seed, stage, step): a resumed run continues the same sequence.
+    let step_rng = |stage: u64, step: usize| {
+        ChaCha8Rng::seed_from_u64(
+            args.seed ^ (stage << 60) ^ (step as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
+        )
+    };
+    if two_stage {
+        let images = args.batch * mind.config.frames;
+        while state.autoencoder_step < args.autoencoder_steps {
+            let began = Instant::now();
+            let mut rng = step_rng(1, state.autoencoder_step);
+            let frames = sampler.frames(images, 64, &mut rng, &device)?;
+            let (loss, values) = autoencoder_losses(&mind, frames, &weights, &mut rng);
+            let grads = GradientsParams::from_grads(loss.backward(), &mind.net);
+            let warm = (state.autoencoder_step + 1) as f64 / args.warmup.max(1) as f64;
+            let lr = args.lr * warm.min(1.0);
+            mind.net = optimizer.step(lr, mind.net.clone(), grads);
+            let seconds = began.elapsed().as_secs_f64();
+            state.autoencoder_step += 1;
+            state.seconds += seconds;
+            write_log(
+                state.autoencoder_step,
+                lr,
+                &values,
+                images as f64 / seconds,
+                1,
+            )?;
+            if state.autoencoder_step % 50 == 0 || state.autoencoder_step == 1 {
+                eprintln!(
+                    "autoencoder step {}/{}: reconstruction {:.4}, KL {:.2}, {:.1} frames/s",
+                    state.autoencoder_step,
+                    args.autoencoder_steps,
+                    values.reconstruction,
+                    values.kl,
+                    images as f64 / seconds
+                );
+            }
+            if state.autoencoder_step % args.checkpoint_every == 0 {
+                save(&mind, &optimizer, &state, &args.out)?;
+            }
+        }
+        let began = Instant::now();
+        sampler.cache_latents(&mind)?;
+        eprintln!(
+            "autoencoder frozen: {} frames encoded in {:.1} s",
+            sampler.latents.len(),
+            began.elapsed().as_secs_f64()
+        );
+    }
     while state.step < args.steps {
         let began = Instant::now();
-        // Every step's randomness from (seed, step): a resumed run continues the same sequence.
-        let mut rng = ChaCha8Rng::seed_from_u64(
-            args.seed ^ (state.step as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
-        );
-        let batch = sampler.batch(args.batch, &mut rng, &device)?;
+        let mut rng = step_rng(2, state.step);
+        let batch = sampler.batch(args.batch, two_stage, &mut rng, &device)?;
         let (loss, values): (_, LossValues) = losses(&mind, &batch, &weights, &mut rng);
         if !values.total.is_finite() {
             return Err(Failure::Negative(format!(
@@ -442,20 +584,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         state.step += 1;
         state.seconds += seconds;
         state.samples += args.batch;
-        writeln!(
-            log,
-            "{},{lr:.3e},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.2}",
-            state.step,
-            values.total,
-            values.video,
-            values.action,
-            values.align,
-            values.reconstruction,
-            values.kl,
-            args.batch as f64 / seconds
-        )
-        .and_then(|_| log.flush())
-        .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))?;
+        write_log(state.step, lr, &values, args.batch as f64 / seconds, 2)?;
         if state.step % 50 == 0 || state.step == 1 {
             eprintln!(
                 "step {}/{}: loss {:.4} (video {:.4}, action {:.4}, align {:.4}, rec {:.4}), {:.1} samples/s",
@@ -468,7 +597,9 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         }
     }
     println!(
-        "trained {} steps ({} samples) in {:.1} s: {:.2} samples/s; checkpoint in {}",
+        "trained {} autoencoder steps and {} co-training steps ({} samples) in {:.1} s: {:.2} \
+         samples/s; checkpoint in {}",
+        state.autoencoder_step,
         state.step,
         state.samples,
         state.seconds,

@@ -16,8 +16,13 @@ fn run_ok(args: &[&str]) -> String {
     stdout(&output)
 }
 
-/// (step, total, video, action, align) per line of train_log.csv.
+/// The co-training (stage 2) rows of train_log.csv: step, lr, total, video, action, align,
+/// reconstruction, kl, samples/s, stage.
 fn log(dir: &Path) -> Vec<Vec<f64>> {
+    log_all(dir).into_iter().filter(|r| r[9] == 2.0).collect()
+}
+
+fn log_all(dir: &Path) -> Vec<Vec<f64>> {
     std::fs::read_to_string(dir.join("train_log.csv"))
         .unwrap()
         .lines()
@@ -70,12 +75,31 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     let ckpt = tmp.path().join("ckpt");
     let c = ckpt.to_str().unwrap();
     let train = [
-        "train", "--data", d, "--out", c, "--batch", "2", "--lr", "1e-3", "--warmup", "2",
+        "train",
+        "--data",
+        d,
+        "--out",
+        c,
+        "--batch",
+        "2",
+        "--lr",
+        "1e-3",
+        "--warmup",
+        "2",
+        "--autoencoder-steps",
+        "6",
     ];
     let out = run_ok(&[&train[..], &["--steps", "24", "--checkpoint-every", "12"]].concat());
     assert!(out.contains("samples/s"), "{out}");
+    let first_stage: Vec<Vec<f64>> = log_all(&ckpt).into_iter().filter(|r| r[9] == 1.0).collect();
+    assert_eq!(first_stage.len(), 6, "the autoencoder trains alone first");
+    assert!(first_stage.iter().all(|r| r[6] > 0.0 && r[4] == 0.0));
     let rows = log(&ckpt);
     assert_eq!(rows.len(), 24);
+    assert!(
+        rows.iter().all(|r| r[3] > 0.0 && r[4] > 0.0 && r[6] == 0.0),
+        "co-training on frozen latents"
+    );
     let (early, late) = (mean(&rows[..6], 2), mean(&rows[18..], 2));
     assert!(late < early, "the loss went from {early} to {late}");
     for file in [

@@ -22,8 +22,12 @@ use super::model::Mind;
 
 /// One training batch, already normalised: frames in [-1, 1], actions in [-1, 1].
 pub struct Batch {
-    /// [B, T, 3, H, W]: the observation and the future frames of each clip.
-    pub frames: Tensor<5>,
+    /// [B, T, 3, H, W]: the observation and the future frames of each clip, when the autoencoder
+    /// trains with the rest.
+    pub frames: Option<Tensor<5>>,
+    /// [B, C, T, h, w]: the clip's latents from a frozen autoencoder, instead of `frames` (the
+    /// latent-diffusion recipe: a first stage trained apart, then fixed).
+    pub latents: Option<Tensor<5>>,
     pub instructions: Vec<String>,
     /// [B, STATE_DIM].
     pub states: Tensor<2>,
@@ -97,7 +101,8 @@ pub fn losses(
 ) -> (Tensor<1>, LossValues) {
     let device = &mind.device;
     let net = &mind.net;
-    let [b, frames, _, height, width] = batch.frames.dims();
+    let b = batch.states.dims()[0];
+    let frames = mind.config.frames;
     let text = net.text.forward(
         &batch
             .instructions
@@ -120,37 +125,27 @@ pub fn losses(
     };
 
     let tokens = if weights.use_video {
-        // The autoencoder: every frame encoded (sampled from its Gaussian), frame 0 decoded.
-        let images = batch.frames.clone().reshape([b * frames, 3, height, width]);
-        let (mean, logvar) = net.autoencoder.encode_distribution(images);
-        let [_, c, h, w] = mean.dims();
-        let eps = mind.gaussian([b * frames, c, h, w], rng);
-        let sampled =
-            (mean.clone() + (logvar.clone() * 0.5).exp() * eps) * net.autoencoder.scale_factor;
-        let kl = ((mean.powi_scalar(2) + logvar.clone().exp() - logvar - 1.0) * 0.5).mean();
-        let first = sampled
-            .clone()
-            .reshape([b, frames, c, h, w])
-            .slice([0..b, 0..1, 0..c, 0..h, 0..w])
-            .reshape([b, c, h, w]);
-        let target = batch
-            .frames
-            .clone()
-            .slice([0..b, 0..1, 0..3, 0..height, 0..width])
-            .reshape([b, 3, height, width]);
-        add(
-            mse(net.autoencoder.decode(first), target),
-            weights.reconstruction,
-            &mut values.reconstruction,
-        );
-        add(kl, weights.kl, &mut values.kl);
-
-        // LoDiff: v-prediction on the clip (latents detached: the autoencoder learns to
-        // reconstruct, not to ease the diffusion loss).
-        let v0 = sampled
-            .detach()
-            .reshape([b, frames, c, h, w])
-            .swap_dims(1, 2);
+        let v0 = match (&batch.latents, &batch.frames) {
+            (Some(latents), _) => latents.clone(),
+            (None, Some(clips)) => {
+                // The autoencoder: every frame encoded (sampled from its Gaussian), frame 0
+                // decoded; latents detached, so that it learns to reconstruct, not to ease the
+                // diffusion loss.
+                let [_, _, _, height, width] = clips.dims();
+                let images = clips.clone().reshape([b * frames, 3, height, width]);
+                let (sampled, ae) = autoencoder_terms(mind, images, rng, Some(b));
+                add(ae.0, weights.reconstruction, &mut values.reconstruction);
+                add(ae.1, weights.kl, &mut values.kl);
+                let [_, c, h, w] = sampled.dims();
+                sampled
+                    .detach()
+                    .reshape([b, frames, c, h, w])
+                    .swap_dims(1, 2)
+            }
+            (None, None) => panic!("a batch has frames or latents"),
+        };
+        let [_, c, _, h, w] = v0.dims();
+        // LoDiff: v-prediction on the clip.
         let schedule = &mind.lodiff_schedule;
         let steps: Vec<usize> = (0..b).map(|_| index(rng, schedule.steps())).collect();
         let ab: Vec<f64> = steps.iter().map(|&t| schedule.alphas_cumprod[t]).collect();
@@ -241,5 +236,64 @@ pub fn losses(
 
     let total = total.expect("at least the action loss has weight");
     values.total = scalar(&total);
+    (total, values)
+}
+
+/// The autoencoder's terms on `images` [N, 3, H, W] in [-1, 1]: the sampled, scaled latents, and
+/// (reconstruction MSE, KL). With `clips = Some(B)` the images are B clips of N / B frames and
+/// only each clip's frame 0 is decoded; with `None` every image is.
+fn autoencoder_terms(
+    mind: &Mind,
+    images: Tensor<4>,
+    rng: &mut ChaCha8Rng,
+    clips: Option<usize>,
+) -> (Tensor<4>, (Tensor<1>, Tensor<1>)) {
+    let net = &mind.net;
+    let [n, _, height, width] = images.dims();
+    let (mean, logvar) = net.autoencoder.encode_distribution(images.clone());
+    let [_, c, h, w] = mean.dims();
+    let eps = mind.gaussian([n, c, h, w], rng);
+    let sampled =
+        (mean.clone() + (logvar.clone() * 0.5).exp() * eps) * net.autoencoder.scale_factor;
+    let kl = ((mean.powi_scalar(2) + logvar.clone().exp() - logvar - 1.0) * 0.5).mean();
+    // Frame 0 of each clip (rows 0, T, 2T, ...) when given clips; every image otherwise.
+    let (decoded_in, target) = match clips {
+        Some(b) => {
+            let frames = n / b;
+            let pick = |x: Tensor<4>, ch: usize, hh: usize, ww: usize| {
+                x.reshape([b, frames, ch, hh, ww])
+                    .slice([0..b, 0..1, 0..ch, 0..hh, 0..ww])
+                    .reshape([b, ch, hh, ww])
+            };
+            (
+                pick(sampled.clone(), c, h, w),
+                pick(images, 3, height, width),
+            )
+        }
+        None => (sampled.clone(), images),
+    };
+    let reconstruction = mse(net.autoencoder.decode(decoded_in), target);
+    (sampled, (reconstruction, kl))
+}
+
+/// Stage one of the latent-diffusion recipe: the autoencoder alone on `images` [N, 3, H, W]
+/// (reconstruction + weighted KL).
+pub fn autoencoder_losses(
+    mind: &Mind,
+    images: Tensor<4>,
+    weights: &LossWeights,
+    rng: &mut ChaCha8Rng,
+) -> (Tensor<1>, LossValues) {
+    let (_, (reconstruction, kl)) = autoencoder_terms(mind, images, rng, None);
+    let values = LossValues {
+        reconstruction: scalar(&reconstruction),
+        kl: scalar(&kl),
+        ..LossValues::default()
+    };
+    let total = reconstruction * weights.reconstruction + kl * weights.kl;
+    let values = LossValues {
+        total: scalar(&total),
+        ..values
+    };
     (total, values)
 }
