@@ -12,6 +12,7 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use nalgebra::{Quaternion, UnitQuaternion};
 use policy::burn::optim::grad_clipping::GradientClippingConfig;
+use policy::burn::module::Module;
 use policy::burn::optim::{AdamWConfig, GradientsParams};
 use policy::burn::tensor::{Device, Tensor};
 use policy::mind::config::{ActionSpace, MindConfig, STATE_DIM};
@@ -275,14 +276,17 @@ impl Sampler<'_> {
     fn cache_latents(&mut self, mind: &Mind) -> Result<(), Failure> {
         let side = self.side;
         let all: Vec<(usize, usize)> = self.index.clone();
+        // Inference only: off the autodiff graph.
+        let autoencoder = mind.net.autoencoder.valid();
+        let plain = mind.device.clone().without_autodiff();
         for group in all.chunks(32) {
             let mut pixels = Vec::with_capacity(group.len() * 3 * side * side);
             for &(e, t) in group {
                 let rgb = self.frame(e, self.episodes[e].steps[t].step)?;
                 pixels.extend(augmented(&rgb, side, side, 0, 0, 1.0, 0.0));
             }
-            let images = from_vec(pixels, [group.len(), 3, side, side], &mind.device);
-            let latents = mind.net.autoencoder.encode(images).detach();
+            let images = from_vec(pixels, [group.len(), 3, side, side], &plain);
+            let latents = autoencoder.encode(images);
             let [_, c, h, w] = latents.dims();
             self.latent_shape = [c, h, w];
             let size = c * h * w;
