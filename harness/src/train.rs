@@ -11,8 +11,8 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use nalgebra::{Quaternion, UnitQuaternion};
-use policy::burn::optim::grad_clipping::GradientClippingConfig;
 use policy::burn::module::Module;
+use policy::burn::optim::grad_clipping::GradientClippingConfig;
 use policy::burn::optim::{AdamWConfig, GradientsParams};
 use policy::burn::tensor::{Device, Tensor};
 use policy::mind::config::{ActionSpace, MindConfig, STATE_DIM};

@@ -18,6 +18,7 @@ pub mod expert;
 pub mod mind;
 pub mod observation;
 pub mod policy;
+pub mod remote;
 
 pub use action::ActionMode;
 pub use observation::{Image, Observation, RobotState};

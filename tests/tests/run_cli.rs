@@ -303,8 +303,8 @@ fn bad_input_is_a_clear_error_with_a_non_zero_exit() {
         ),
         (
             vec!["--task", "close_box", "--policy", "remote", "--out", o],
-            1,
-            "issue #11",
+            2,
+            "--policy-url",
         ),
         (
             vec!["--task", "close_box", "--shard", "3/3", "--out", o],

@@ -19,8 +19,8 @@ pub struct RunArgs {
     #[arg(long = "task", value_name = "TASK")]
     #[serde(default)]
     pub tasks: Vec<String>,
-    /// The policy: expert (the default until MinD ships a checkpoint), random, zero, or mind
-    /// (with --checkpoint DIR or --random-init); remote arrives with issue #11.
+    /// The policy: expert (the default until MinD ships a checkpoint), random, zero, mind (with
+    /// --checkpoint DIR or --random-init), or remote (an openpi-protocol server at --policy-url).
     #[arg(long)]
     pub policy: Option<String>,
     /// A policy checkpoint folder (MinD: config.json + model.safetensors).
@@ -39,6 +39,21 @@ pub struct RunArgs {
     /// random-latent, freeze-lodiff or swap-instruction=TEXT.
     #[arg(long, value_name = "WHAT")]
     pub intervention: Option<String>,
+    /// The policy server of --policy remote: ws://HOST:PORT (openpi's websocket + msgpack-numpy
+    /// protocol).
+    #[arg(long, value_name = "URL")]
+    pub policy_url: Option<String>,
+    /// Actions of each remote response's chunk executed before the next request [default: 5].
+    #[arg(long, value_name = "N")]
+    pub replan_steps: Option<usize>,
+    /// Seconds to wait for the policy server to connect or answer [default: 30].
+    #[arg(long, value_name = "SECONDS")]
+    pub policy_timeout: Option<f64>,
+    /// The remote observation's key names, comma-separated NAME=KEY for image (the front camera),
+    /// wrist_image, state and prompt [default: image=observation/image,
+    /// wrist_image=observation/wrist_image, state=observation/state, prompt=prompt].
+    #[arg(long, value_name = "NAME=KEY,...")]
+    pub obs_keys: Option<String>,
     /// Trials (seeded episodes) per task variation and run [default: 25].
     #[arg(long)]
     pub trials: Option<usize>,
@@ -109,6 +124,9 @@ pub struct RunConfig {
     /// MinD's intervention, as given to --intervention.
     #[serde(default)]
     pub intervention: Option<String>,
+    /// The policy server of `--policy remote`.
+    #[serde(default)]
+    pub remote: Option<policy::remote::client::RemoteConfig>,
     pub trials: usize,
     pub runs: usize,
     pub seed: u64,
@@ -178,6 +196,10 @@ impl RunArgs {
             random_init: self.random_init || file.random_init,
             mind_config: self.mind_config.or(file.mind_config),
             intervention: self.intervention.or(file.intervention),
+            policy_url: self.policy_url.or(file.policy_url),
+            replan_steps: self.replan_steps.or(file.replan_steps),
+            policy_timeout: self.policy_timeout.or(file.policy_timeout),
+            obs_keys: self.obs_keys.or(file.obs_keys),
             trials: self.trials.or(file.trials),
             runs: self.runs.or(file.runs),
             seed: self.seed.or(file.seed),
@@ -205,6 +227,10 @@ impl RunArgs {
             || self.random_init
             || self.mind_config.is_some()
             || self.intervention.is_some()
+            || self.policy_url.is_some()
+            || self.replan_steps.is_some()
+            || self.policy_timeout.is_some()
+            || self.obs_keys.is_some()
             || self.trials.is_some()
             || self.runs.is_some()
             || self.seed.is_some()
@@ -301,6 +327,7 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     let tasks = expand_tasks(&args.tasks)?;
     let policy = args.policy.clone().unwrap_or_else(|| "expert".to_string());
     let mind = resolve_mind(args, &policy)?;
+    let remote = resolve_remote(args, &policy)?;
     let positive = |value: Option<usize>, default: usize, what: &str| match value {
         Some(0) => Err(Failure::Input(format!("--{what} must be at least 1"))),
         Some(v) => Ok(v),
@@ -382,6 +409,7 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         checkpoint_hash: mind.checkpoint_hash,
         random_init: mind.random_init,
         intervention: mind.intervention,
+        remote,
         trials,
         runs,
         seed: args.seed.unwrap_or(0),
@@ -408,16 +436,10 @@ struct MindSettings {
 fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
     use policy::mind::{config::PRESETS, model::Mind, policy::Intervention};
     match policy {
-        p if policy::BUILT_IN.contains(&p) || p == "mind" => {}
-        "remote" => return Err(Failure::NotYet(
-            "--policy remote: the openpi websocket client arrives with issue #11; use --policy \
-                 mind, expert, random or zero today"
-                .to_string(),
-        )),
+        p if policy::BUILT_IN.contains(&p) || p == "mind" || p == "remote" => {}
         other => {
             return Err(Failure::Input(format!(
-                "unknown policy '{other}'; the policies are mind, expert, random, zero (remote is \
-                 not built yet)"
+                "unknown policy '{other}'; the policies are mind, remote, expert, random, zero"
             )))
         }
     }
@@ -514,4 +536,68 @@ impl RunConfig {
         }
         label
     }
+}
+
+/// The server settings of `--policy remote`; the options are refused with any other policy.
+fn resolve_remote(
+    args: &RunArgs,
+    policy: &str,
+) -> Result<Option<policy::remote::client::RemoteConfig>, Failure> {
+    use policy::remote::client::{check_url, RemoteConfig, RemoteKeys};
+    if policy != "remote" {
+        let only_remote = [
+            (args.policy_url.is_some(), "--policy-url"),
+            (args.replan_steps.is_some(), "--replan-steps"),
+            (args.policy_timeout.is_some(), "--policy-timeout"),
+            (args.obs_keys.is_some(), "--obs-keys"),
+        ];
+        if let Some((_, flag)) = only_remote.iter().find(|(given, _)| *given) {
+            return Err(Failure::Input(format!(
+                "{flag}: only --policy remote takes it, not {policy}"
+            )));
+        }
+        return Ok(None);
+    }
+    let url = args.policy_url.clone().ok_or_else(|| {
+        Failure::Input("--policy remote needs --policy-url ws://HOST:PORT".into())
+    })?;
+    check_url(&url).map_err(Failure::Input)?;
+    let replan_steps = args.replan_steps.unwrap_or(5);
+    if replan_steps == 0 {
+        return Err(Failure::Input("--replan-steps must be at least 1".into()));
+    }
+    let timeout_s = args.policy_timeout.unwrap_or(30.0);
+    if !(timeout_s.is_finite() && timeout_s > 0.0) {
+        return Err(Failure::Input(format!(
+            "--policy-timeout must be a positive number of seconds, got {timeout_s}"
+        )));
+    }
+    let mut keys = RemoteKeys::default();
+    if let Some(list) = &args.obs_keys {
+        for item in list.split(',').map(str::trim).filter(|i| !i.is_empty()) {
+            let (name, key) = item
+                .split_once('=')
+                .ok_or_else(|| Failure::Input(format!("--obs-keys '{item}': expected NAME=KEY")))?;
+            let slot = match name {
+                "image" => &mut keys.image,
+                "wrist_image" => &mut keys.wrist_image,
+                "state" => &mut keys.state,
+                "prompt" => &mut keys.prompt,
+                other => {
+                    return Err(Failure::Input(format!(
+                        "--obs-keys: unknown name '{other}'; the names are image, wrist_image, \
+                         state, prompt"
+                    )))
+                }
+            };
+            *slot = key.to_string();
+        }
+    }
+    Ok(Some(RemoteConfig {
+        url,
+        replan_steps,
+        timeout_s,
+        connect_attempts: 3,
+        keys,
+    }))
 }

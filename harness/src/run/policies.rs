@@ -9,6 +9,14 @@ use crate::failure::Failure;
 /// A fresh policy for one worker (MinD loads its checkpoint, or draws its random weights from the
 /// run's base seed).
 pub fn make(config: &RunConfig) -> Result<Box<dyn Policy>, Failure> {
+    if config.policy == "remote" {
+        let remote = config
+            .remote
+            .clone()
+            .ok_or_else(|| Failure::Input("--policy remote needs --policy-url".into()))?;
+        let policy = policy::remote::client::RemotePolicy::new(remote).map_err(Failure::Input)?;
+        return Ok(Box::new(policy));
+    }
     if config.policy != "mind" {
         return policy::built_in(&config.policy)
             .ok_or_else(|| Failure::Input(format!("unknown policy '{}'", config.policy)));
@@ -38,5 +46,7 @@ pub fn make(config: &RunConfig) -> Result<Box<dyn Policy>, Failure> {
 
 /// Whether the run's policy reads camera images (without building it: MinD does).
 pub fn uses_images(config: &RunConfig) -> bool {
-    config.policy == "mind" || policy::built_in(&config.policy).is_none_or(|p| p.uses_images())
+    config.policy == "mind"
+        || config.policy == "remote"
+        || policy::built_in(&config.policy).is_none_or(|p| p.uses_images())
 }

@@ -37,6 +37,10 @@ fn rollout_config(config: &RunConfig, planned: &PlannedEpisode) -> RolloutConfig
 pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), Failure> {
     let mut checked: Vec<&str> = Vec::new();
     let mut policy: Option<Box<dyn policy::Policy>> = None;
+    // A policy server is not asked anything before the episodes: its failures are theirs.
+    if config.policy == "remote" {
+        return Ok(());
+    }
     for p in planned {
         if checked.contains(&p.key.task.as_str()) {
             continue;
