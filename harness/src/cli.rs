@@ -52,6 +52,9 @@ pub enum Command {
     /// Co-train MinD on collected demonstrations (video, action and alignment losses), with a
     /// loss log, a plot, checkpoints and --resume.
     Train(crate::train::TrainArgs),
+    /// Serve this project's policies (mind, expert) over openpi's websocket protocol, for Python
+    /// clients such as openpi-client's WebsocketClientPolicy.
+    Serve(crate::serve::ServeArgs),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(crate::run::merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
@@ -74,6 +77,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Merge(args)) => crate::run::merge::merge(args),
         Some(Command::Collect(args)) => crate::collect::collect(args),
         Some(Command::Train(args)) => crate::train::train(args),
+        Some(Command::Serve(args)) => crate::serve::serve(args),
         Some(Command::Replay(args)) => crate::replay_cmd::replay(args),
         Some(Command::Report(args)) => crate::report_cmd::report(args),
         None => crate::run::evaluate(cli.run),

@@ -20,6 +20,7 @@ pub mod report_cmd;
 pub mod robot_cmd;
 pub mod rollout;
 pub mod run;
+pub mod serve;
 pub mod sim;
 pub mod train;
 pub mod train_plot;

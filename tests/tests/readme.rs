@@ -36,7 +36,8 @@ fn readme_mind_examples_run() {
         .lines()
         .filter_map(|l| l.trim().strip_prefix("cargo run --release -p harness -- "))
         .map(|l| l.split(" #").next().unwrap().trim())
-        .filter(|l| l.contains("mind") && !l.contains("--checkpoint"))
+        // `serve` runs until stopped (tested in remote_cli.rs); checkpoints need training first.
+        .filter(|l| l.contains("mind") && !l.contains("--checkpoint") && !l.starts_with("serve"))
         .collect();
     assert!(examples.len() >= 3, "the README lost its MinD examples");
     let tmp = tempfile::tempdir().unwrap();

@@ -297,6 +297,7 @@ fn the_python_example_server_drives_episodes() {
     let url = format!("ws://127.0.0.1:{port}");
     let (_, rs) = run(&url, &tmp.path().join("run"), &[]);
     let _ = server.kill();
+    let _ = server.wait();
     for r in &rs {
         assert_eq!(
             (r.status, r.steps),
@@ -305,4 +306,104 @@ fn the_python_example_server_drives_episodes() {
             r.error
         );
     }
+}
+
+fn free_port() -> u16 {
+    TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn wait_for(port: u16) {
+    let began = Instant::now();
+    while TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(
+            began.elapsed() < Duration::from_secs(30),
+            "nothing listens on {port}"
+        );
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn harness_serve_expert_drives_the_harness_client_to_success() {
+    let port = free_port();
+    let mut server = std::process::Command::new(e2e::harness_bin())
+        .args(["serve", "--policy", "expert", "--port", &port.to_string()])
+        .spawn()
+        .unwrap();
+    wait_for(port);
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    let url = format!("ws://127.0.0.1:{port}");
+    let output = harness(&[
+        "--task",
+        "close_box",
+        "--policy",
+        "remote",
+        "--policy-url",
+        &url,
+        "--replan-steps",
+        "15",
+        "--trials",
+        "3",
+        "--workers",
+        "1",
+        "--cameras",
+        "front",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let _ = server.kill();
+    let _ = server.wait();
+    assert!(output.status.success(), "{}", stderr(&output));
+    let rs = records(&out);
+    assert!(
+        rs.iter().all(|r| r.success_once),
+        "{:?}",
+        rs.iter().map(|r| &r.error).collect::<Vec<_>>()
+    );
+}
+
+/// openpi-client's WebsocketClientPolicy against `harness serve --policy mind`.
+#[test]
+fn websocket_client_policy_gets_mind_chunks_from_harness_serve() {
+    let Ok(python) = std::env::var("HARNESS_PYTHON") else {
+        eprintln!(
+            "HARNESS_PYTHON not set: the openpi-client interop check is skipped (CI sets it)"
+        );
+        return;
+    };
+    let port = free_port();
+    let mut server = std::process::Command::new(e2e::harness_bin())
+        .args([
+            "serve",
+            "--policy",
+            "mind",
+            "--random-init",
+            "--port",
+            &port.to_string(),
+        ])
+        .spawn()
+        .unwrap();
+    wait_for(port);
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/../examples/python/client.py");
+    let output = std::process::Command::new(python)
+        .args([script, "--port", &port.to_string(), "--calls", "2"])
+        .output()
+        .unwrap();
+    let _ = server.kill();
+    let _ = server.wait();
+    assert!(
+        output.status.success(),
+        "{}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&output.stdout).unwrap();
+    assert_eq!(report["actions_shape"], serde_json::json!([8, 7]));
+    assert_eq!(report["actions_dtype"], "float32");
+    assert_eq!(report["finite"], true);
+    assert_eq!(report["metadata"]["action_dim"], 7);
 }

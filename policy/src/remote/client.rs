@@ -59,6 +59,9 @@ pub struct RemotePolicy {
     socket: Option<WebSocket<TcpStream>>,
     queue: VecDeque<Vec<f64>>,
     mode: ActionMode,
+    /// The episode's task, variation and seed, sent as `episode/*` keys (servers that need no
+    /// privileged information ignore them; `harness serve --policy expert` plans from them).
+    episode: (String, usize, u64),
     /// The server's metadata frame (openpi sends e.g. `reset_pose`).
     pub metadata: Option<Value>,
 }
@@ -94,6 +97,7 @@ impl RemotePolicy {
             socket: None,
             queue: VecDeque::new(),
             mode: ActionMode::EeDelta,
+            episode: (String::new(), 0, 0),
             metadata: None,
         })
     }
@@ -194,6 +198,16 @@ impl RemotePolicy {
             Value::String(keys.prompt.clone().into()),
             Value::String(observation.instruction.clone().into()),
         ));
+        let (task, variation, seed) = &self.episode;
+        map.push((
+            Value::String("episode/task".into()),
+            Value::String(task.clone().into()),
+        ));
+        map.push((
+            Value::String("episode/variation".into()),
+            Value::from(*variation as u64),
+        ));
+        map.push((Value::String("episode/seed".into()), Value::from(*seed)));
         let url = self.config.url.clone();
         let timeout = self.config.timeout_s;
         let socket = self.socket.as_mut().expect("connected in reset");
@@ -273,6 +287,7 @@ impl Policy for RemotePolicy {
 
     fn reset(&mut self, start: &EpisodeStart) -> Result<(), PolicyError> {
         self.mode = start.action_mode;
+        self.episode = (start.task.clone(), start.variation, start.seed);
         self.queue.clear();
         if self.socket.is_none() {
             self.connect().map_err(PolicyError::Failed)?;
