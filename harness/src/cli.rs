@@ -55,6 +55,9 @@ pub enum Command {
     /// Serve this project's policies (mind, expert) over openpi's websocket protocol, for Python
     /// clients such as openpi-client's WebsocketClientPolicy.
     Serve(crate::serve::ServeArgs),
+    /// Compare two runs per task: exact McNemar on flipped seeds (or Fisher), Holm across tasks,
+    /// speed regressions; exit 1 on a regression.
+    Compare(crate::compare_cmd::CompareArgs),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(crate::run::merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
@@ -78,6 +81,12 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Collect(args)) => crate::collect::collect(args),
         Some(Command::Train(args)) => crate::train::train(args),
         Some(Command::Serve(args)) => crate::serve::serve(args),
+        Some(Command::Compare(args)) => match crate::compare_cmd::compare_runs(&args)? {
+            true => Err(Failure::Negative(
+                "regression: the current run is worse than the base (see above)".into(),
+            )),
+            false => Ok(()),
+        },
         Some(Command::Replay(args)) => crate::replay_cmd::replay(args),
         Some(Command::Report(args)) => crate::report_cmd::report(args),
         None => crate::run::evaluate(cli.run),

@@ -8,6 +8,7 @@ pub mod bench_episode;
 pub mod bench_policy;
 pub mod cli;
 pub mod collect;
+pub mod compare_cmd;
 pub mod episode;
 pub mod failure;
 pub mod list_cmd;

@@ -4,12 +4,16 @@
 //! - [`record`]: one finished episode ([`EpisodeRecord`]) and its key;
 //! - [`episodes_csv`]: appending, reading back (a cut-short last line tolerated) and rewriting;
 //! - [`stats`]: Wilson score intervals, mean and standard deviation, medians;
+//! - [`compare`]: two runs compared per task with verdicts;
+//! - [`paired`]: exact McNemar and Fisher tests and Holm's correction, for comparing runs;
 //! - [`summary`]: per task and overall rates, intervals, per-run means, speed medians;
 //! - [`mcap_log`]: one episode as an MCAP file for Foxglove.
 
+pub mod compare;
 pub mod episodes_csv;
 pub mod mcap_log;
 mod mcap_schemas;
+pub mod paired;
 pub mod record;
 pub mod stats;
 pub mod summary;

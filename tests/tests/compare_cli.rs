@@ -1,0 +1,119 @@
+//! `harness compare` on constructed runs: identical runs pass; five seeds flipped pass -> fail on a
+//! task are flagged with McNemar's exact one-sided p = 1/32 and listed; a 10% FPS drop under a 20%
+//! tolerance passes and a 30% drop does not; unpaired runs use Fisher; mismatched tasks or seeds
+//! are refused with exit 2.
+
+use std::path::{Path, PathBuf};
+
+use e2e::{harness, stderr, stdout};
+use results::EpisodeRecord;
+
+fn base_run(dir: &Path, seed: &str) -> PathBuf {
+    let out = dir.join(format!("base-{seed}"));
+    let output = harness(&[
+        "--task",
+        "close_box",
+        "--trials",
+        "10",
+        "--seed",
+        seed,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    out
+}
+
+/// A copy of `run` with its episodes changed by `edit`.
+fn variant(run: &Path, name: &str, edit: impl Fn(&mut Vec<EpisodeRecord>)) -> PathBuf {
+    let (mut records, _) = results::episodes_csv::read(&run.join("episodes.csv")).unwrap();
+    records.sort_by_key(|r| r.key());
+    edit(&mut records);
+    let out = run.parent().unwrap().join(name);
+    std::fs::create_dir_all(&out).unwrap();
+    results::episodes_csv::write_all(&out.join("episodes.csv"), &records).unwrap();
+    out
+}
+
+fn compare(base: &Path, current: &Path, extra: &[&str]) -> (Option<i32>, String, String) {
+    let mut args = vec!["compare", base.to_str().unwrap(), current.to_str().unwrap()];
+    args.extend_from_slice(extra);
+    let output = harness(&args);
+    (output.status.code(), stdout(&output), stderr(&output))
+}
+
+#[test]
+fn compare_flags_real_regressions_and_not_noise() {
+    let tmp = tempfile::tempdir().unwrap();
+    let base = base_run(tmp.path(), "0");
+    let all_pass = variant(&base, "all-pass", |rs| {
+        rs.iter_mut().for_each(|r| r.success_once = true)
+    });
+
+    let (code, out, err) = compare(&all_pass, &all_pass, &["--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    assert_eq!(report["regression"], false);
+    assert_eq!(report["tasks"][0]["test"], "mcnemar");
+
+    let flipped = variant(&all_pass, "five-flipped", |rs| {
+        rs.iter_mut().take(5).for_each(|r| r.success_once = false)
+    });
+    let (code, out, _) = compare(&all_pass, &flipped, &["--json"]);
+    assert_eq!(code, Some(1), "a regression exits 1");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let task = &report["tasks"][0];
+    assert!(
+        (task["p_value"].as_f64().unwrap() - 0.03125).abs() < 1e-12,
+        "{task}"
+    );
+    assert_eq!(task["pass_to_fail"].as_array().unwrap().len(), 5);
+    assert_eq!(task["verdict"], "regression");
+    let four = variant(&all_pass, "four-flipped", |rs| {
+        rs.iter_mut().take(4).for_each(|r| r.success_once = false)
+    });
+    assert_eq!(
+        compare(&all_pass, &four, &[]).0,
+        Some(0),
+        "p = 0.0625 is not flagged"
+    );
+    let (_, table, _) = compare(&all_pass, &flipped, &["--markdown"]);
+    assert!(
+        table.contains("| close_box |") && table.contains("REGRESSION"),
+        "{table}"
+    );
+
+    let scale_fps = |factor: f64| {
+        move |rs: &mut Vec<EpisodeRecord>| rs.iter_mut().for_each(|r| r.control_hz *= factor)
+    };
+    let slower10 = variant(&all_pass, "fps-90", scale_fps(0.9));
+    let slower30 = variant(&all_pass, "fps-70", scale_fps(0.7));
+    assert_eq!(
+        compare(&all_pass, &slower10, &["--fps-tolerance", "0.2"]).0,
+        Some(0)
+    );
+    let (code, out, _) = compare(&all_pass, &slower30, &["--fps-tolerance", "0.2", "--json"]);
+    assert_eq!(code, Some(1));
+    assert!(out.contains("\"speed_regression\": true"), "{out}");
+
+    // Another base seed: no pairs, so Fisher.
+    let other = base_run(tmp.path(), "7");
+    let (code, out, err) = compare(&base, &other, &["--json"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("\"test\": \"fisher\""), "{out}");
+
+    // Mismatched tasks, or seeds that half overlap: refused.
+    let renamed = variant(&base, "renamed", |rs| {
+        rs.iter_mut()
+            .for_each(|r| r.task = "close_laptop_lid".into())
+    });
+    let (code, _, err) = compare(&base, &renamed, &[]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("different tasks"), "{err}");
+    let half = variant(&base, "half", |rs| {
+        rs.iter_mut().take(3).for_each(|r| r.seed ^= 1)
+    });
+    let (code, _, err) = compare(&base, &half, &[]);
+    assert_eq!(code, Some(2));
+    assert!(err.contains("share 7 of their seeds"), "{err}");
+}
