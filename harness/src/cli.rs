@@ -58,6 +58,9 @@ pub enum Command {
     /// Compare two runs per task: exact McNemar on flipped seeds (or Fisher), Holm across tasks,
     /// speed regressions; exit 1 on a regression.
     Compare(crate::compare_cmd::CompareArgs),
+    /// The nightly regression job: re-run a committed baseline's experiment, compare, write the
+    /// comparison and a Bencher (BMF) file; exit 1 on a regression. --update writes a baseline.
+    Nightly(crate::nightly::NightlyArgs),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(crate::run::merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
@@ -81,6 +84,12 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Collect(args)) => crate::collect::collect(args),
         Some(Command::Train(args)) => crate::train::train(args),
         Some(Command::Serve(args)) => crate::serve::serve(args),
+        Some(Command::Nightly(args)) => match crate::nightly::nightly(args)? {
+            true => Err(Failure::Negative(
+                "regression against the baseline (see the comparison above)".into(),
+            )),
+            false => Ok(()),
+        },
         Some(Command::Compare(args)) => match crate::compare_cmd::compare_runs(&args)? {
             true => Err(Failure::Negative(
                 "regression: the current run is worse than the base (see above)".into(),

@@ -13,6 +13,7 @@ pub mod episode;
 pub mod failure;
 pub mod list_cmd;
 pub mod logging;
+pub mod nightly;
 pub mod recording;
 pub mod render;
 pub mod render_cmd;

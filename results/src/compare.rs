@@ -53,6 +53,9 @@ pub struct Comparison {
     pub regression: bool,
 }
 
+/// Policy milliseconds per action below which latency is not compared.
+pub const MIN_TIMED_POLICY_MS: f64 = 1.0;
+
 type Group<'a> = BTreeMap<(usize, usize), &'a EpisodeRecord>;
 
 fn groups(records: &[EpisodeRecord]) -> BTreeMap<(String, usize), (String, Group<'_>)> {
@@ -144,9 +147,11 @@ pub fn compare(
         let slower = base_fps.is_finite()
             && current_fps.is_finite()
             && current_fps < base_fps * (1.0 - options.fps_tolerance);
+        // Policy latency only where it is worth timing: under a millisecond per action (the expert,
+        // cached chunks) its relative changes are noise.
         let laggier = base_ms.is_finite()
             && current_ms.is_finite()
-            && base_ms > 0.0
+            && base_ms >= MIN_TIMED_POLICY_MS
             && current_ms > base_ms * (1.0 + options.fps_tolerance);
         tasks.push(TaskComparison {
             task: task.clone(),

@@ -117,3 +117,86 @@ fn compare_flags_real_regressions_and_not_noise() {
     assert_eq!(code, Some(2));
     assert!(err.contains("share 7 of their seeds"), "{err}");
 }
+
+#[test]
+fn nightly_reruns_a_baseline_and_writes_the_comparison_and_bmf() {
+    let tmp = tempfile::tempdir().unwrap();
+    let baseline = tmp.path().join("expert.json");
+    let b = baseline.to_str().unwrap();
+    let first = tmp.path().join("first");
+    let output = harness(&[
+        "nightly",
+        "--update",
+        "--suite",
+        "close_box",
+        "--trials",
+        "5",
+        "--baseline",
+        b,
+        "--out",
+        first.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&baseline).unwrap()).unwrap();
+    assert_eq!(file["format"], "harness-baseline/1");
+    assert_eq!(file["episodes"].as_array().unwrap().len(), 5);
+
+    let night = tmp.path().join("night");
+    let output = harness(&[
+        "nightly",
+        "--suite",
+        "close_box",
+        "--baseline",
+        b,
+        "--out",
+        night.to_str().unwrap(),
+    ]);
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output).contains("no regression"),
+        "{}",
+        stdout(&output)
+    );
+    let comparison: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(night.join("comparison.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        comparison["tasks"][0]["test"], "mcnemar",
+        "same seeds: paired"
+    );
+    let bmf: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(night.join("bmf.json")).unwrap()).unwrap();
+    let rate = &bmf["close_box"]["success_rate"];
+    assert!(rate["lower_value"].as_f64().unwrap() <= rate["value"].as_f64().unwrap());
+    assert!(bmf["close_box"]["fps"]["value"].as_f64().unwrap() > 0.0);
+
+    let output = harness(&[
+        "nightly",
+        "--suite",
+        "real",
+        "--baseline",
+        b,
+        "--out",
+        tmp.path().join("x").to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("has no episodes of"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn the_committed_expert_baseline_reads_and_covers_every_task() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../results/baselines/expert.json"
+    );
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    assert_eq!(file["format"], "harness-baseline/1");
+    assert_eq!(file["config"]["tasks"].as_array().unwrap().len(), 10);
+    assert_eq!(file["episodes"].as_array().unwrap().len(), 275);
+}
