@@ -247,11 +247,14 @@ fn handle(args: &ServeArgs, mut stream: TcpStream) -> Result<(), String> {
     } else {
         mode
     };
+    // The expert answers from the task's plan (`infer`), not through its policy instance.
+    let name = if args.policy == "expert" {
+        "expert".to_string()
+    } else {
+        policy.name().to_string()
+    };
     let metadata = Value::Map(vec![
-        (
-            Value::String("policy".into()),
-            Value::String(policy.name().to_string().into()),
-        ),
+        (Value::String("policy".into()), Value::String(name.into())),
         (
             Value::String("action_mode".into()),
             Value::String(mode.name().into()),
