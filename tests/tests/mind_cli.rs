@@ -183,3 +183,68 @@ fn bench_policy_splits_the_stages() {
     assert!(report["full_replan_hz"].as_f64().unwrap() > 0.0);
     assert_eq!(report["random_init"], true);
 }
+
+#[test]
+fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
+    let tmp = tempfile::tempdir().unwrap();
+    let checkpoint = tmp.path().join("ckpt");
+    for (mode, seed) in [(ActionMode::EePose, 1), (ActionMode::EeDelta, 2)] {
+        let config = MindConfig::preset("tiny", mode).unwrap();
+        Mind::random_init(config, seed)
+            .unwrap()
+            .save(&checkpoint.join(mode.name()))
+            .unwrap();
+    }
+    let out = tmp.path().join("run");
+    run_ok(&[
+        "--task",
+        "close_box",
+        "--task",
+        "unplug_charger",
+        "--policy",
+        "mind",
+        "--checkpoint",
+        checkpoint.to_str().unwrap(),
+        "--trials",
+        "1",
+        "--max-steps",
+        "3",
+        "--cameras",
+        "front",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    let rs = records(&out);
+    let modes: Vec<&str> = rs.iter().map(|r| r.action_mode.as_str()).collect();
+    assert_eq!(modes, ["ee_pose", "ee_delta"]);
+    assert!(
+        rs.iter().all(|r| r.status == results::Status::Timeout),
+        "{:?}",
+        rs.iter().map(|r| &r.error).collect::<Vec<_>>()
+    );
+    assert_eq!(
+        rs[0].checkpoint_hash,
+        Mind::checkpoint_hash(&checkpoint).unwrap()
+    );
+    // Neither model acts in joint_velocity: refused before any episode, with the modes named.
+    let output = harness(
+        &[
+            &MIND[..],
+            &[
+                "--checkpoint",
+                checkpoint.to_str().unwrap(),
+                "--action-mode",
+                "joint_velocity",
+                "--out",
+                tmp.path().join("x").to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("ee_delta and ee_pose"),
+        "{}",
+        stderr(&output)
+    );
+}

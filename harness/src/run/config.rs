@@ -479,14 +479,18 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
                         .into(),
                 ));
             }
-            let mind = Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
+            let models =
+                Mind::load_all(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
             let hash = Mind::checkpoint_hash(dir)
                 .map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
             Ok(MindSettings {
                 checkpoint: Some(dir.clone()),
                 checkpoint_hash: hash,
                 // Random weights saved as a checkpoint are still random, and results say so.
-                random_init: mind.random_init.then(|| mind.config.name.clone()),
+                random_init: models
+                    .iter()
+                    .any(|m| m.random_init)
+                    .then(|| models[0].config.name.clone()),
                 intervention,
             })
         }

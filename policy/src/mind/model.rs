@@ -517,9 +517,74 @@ impl Mind {
         from_vec(values, shape, &self.device)
     }
 
-    /// SHA-256 over the checkpoint's two files, as results record it (hex).
+    /// The checkpoint folders `dir` holds: itself when it has a `config.json`, otherwise its
+    /// subfolders that do (one model per action mode, e.g. `ee_pose/` and `ee_delta/`), sorted.
+    pub fn checkpoint_dirs(dir: &Path) -> Result<Vec<PathBuf>, MindError> {
+        if dir.join(CONFIG_FILE).is_file() {
+            return Ok(vec![dir.to_path_buf()]);
+        }
+        let entries = std::fs::read_dir(dir).map_err(|e| MindError::Checkpoint {
+            path: dir.join(CONFIG_FILE),
+            message: format!(
+                "{e} (a MinD checkpoint is a folder with {CONFIG_FILE} and {WEIGHTS_FILE}, or a \
+                 folder of such folders, one per action mode)"
+            ),
+        })?;
+        let mut dirs: Vec<PathBuf> = entries
+            .filter_map(|e| e.ok().map(|e| e.path()))
+            .filter(|p| p.join(CONFIG_FILE).is_file())
+            .collect();
+        dirs.sort();
+        if dirs.is_empty() {
+            return Err(MindError::Checkpoint {
+                path: dir.join(CONFIG_FILE),
+                message: format!(
+                    "missing, and no subfolder has one (a MinD checkpoint is a folder with \
+                     {CONFIG_FILE} and {WEIGHTS_FILE}, or a folder of such folders)"
+                ),
+            });
+        }
+        Ok(dirs)
+    }
+
+    /// Every model of a checkpoint (see [`Mind::checkpoint_dirs`]); two for one action mode is an
+    /// error.
+    pub fn load_all(dir: &Path) -> Result<Vec<Mind>, MindError> {
+        let mut models: Vec<Mind> = Vec::new();
+        for d in Mind::checkpoint_dirs(dir)? {
+            let mind = Mind::load(&d)?;
+            if models
+                .iter()
+                .any(|m| m.config.actions.mode == mind.config.actions.mode)
+            {
+                return Err(MindError::Checkpoint {
+                    path: d,
+                    message: format!(
+                        "a second model for {} in the same checkpoint",
+                        mind.config.actions.mode.name()
+                    ),
+                });
+            }
+            models.push(mind);
+        }
+        Ok(models)
+    }
+
+    /// SHA-256 over the checkpoint's files (every model's, in folder order), as results record
+    /// it (hex).
     pub fn checkpoint_hash(dir: &Path) -> Result<String, MindError> {
         let mut hasher = Sha256::new();
+        for d in Mind::checkpoint_dirs(dir)? {
+            Mind::hash_into(&d, &mut hasher)?;
+        }
+        Ok(hasher
+            .finalize()
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect())
+    }
+
+    fn hash_into(dir: &Path, hasher: &mut Sha256) -> Result<(), MindError> {
         for name in [CONFIG_FILE, WEIGHTS_FILE] {
             let path = dir.join(name);
             let bytes = std::fs::read(&path).map_err(|e| MindError::Checkpoint {
@@ -530,10 +595,6 @@ impl Mind {
             hasher.update((bytes.len() as u64).to_le_bytes());
             hasher.update(&bytes);
         }
-        Ok(hasher
-            .finalize()
-            .iter()
-            .map(|b| format!("{b:02x}"))
-            .collect())
+        Ok(())
     }
 }

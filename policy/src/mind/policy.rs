@@ -124,7 +124,7 @@ impl MindPolicy {
         intervention: Option<Intervention>,
     ) -> Result<MindPolicy, MindError> {
         let models = match &weights {
-            Weights::Checkpoint(dir) => vec![Mind::load(dir)?],
+            Weights::Checkpoint(dir) => Mind::load_all(dir)?,
             Weights::RandomInit { preset, .. } => {
                 if MindConfig::preset(preset, ActionMode::EeDelta).is_none() {
                     return Err(MindError::Config(format!(
@@ -171,13 +171,20 @@ impl MindPolicy {
             return Ok(());
         }
         match &self.weights {
-            Weights::Checkpoint(dir) => Err(PolicyError::Unsupported(format!(
-                "the MinD checkpoint {} predicts {} actions, not {}; run with --action-mode {}",
-                dir.display(),
-                self.models[0].config.actions.mode.name(),
-                mode.name(),
-                self.models[0].config.actions.mode.name()
-            ))),
+            Weights::Checkpoint(dir) => {
+                let modes: Vec<&str> = self
+                    .models
+                    .iter()
+                    .map(|m| m.config.actions.mode.name())
+                    .collect();
+                Err(PolicyError::Unsupported(format!(
+                    "the MinD checkpoint {} predicts {} actions, not {}; run with --action-mode {}",
+                    dir.display(),
+                    modes.join(" and "),
+                    mode.name(),
+                    modes[0]
+                )))
+            }
             Weights::RandomInit { preset, seed } => {
                 let config = MindConfig::preset(preset, mode).expect("checked in new");
                 let mind = Mind::random_init(config, *seed)
