@@ -140,6 +140,16 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
                 random_init: c.random_init.is_some(),
                 mind_config: c.random_init.clone(),
                 intervention: c.intervention.clone(),
+                policy_url: c.remote.as_ref().map(|r| r.url.clone()),
+                replan_steps: c.remote.as_ref().map(|r| r.replan_steps),
+                policy_timeout: c.remote.as_ref().map(|r| r.timeout_s),
+                obs_keys: c.remote.as_ref().map(|r| {
+                    let k = &r.keys;
+                    format!(
+                        "image={},wrist_image={},state={},prompt={}",
+                        k.image, k.wrist_image, k.state, k.prompt
+                    )
+                }),
                 trials: Some(c.trials),
                 runs: Some(c.runs),
                 seed: Some(c.seed),

@@ -133,7 +133,8 @@ fn robot_state(value: &Value) -> Result<RobotState, String> {
 }
 
 struct Session {
-    policy: Box<dyn Policy>,
+    /// MinD's instance; none for the expert, which answers from the task's plan.
+    policy: Option<Box<dyn Policy>>,
     mode: ActionMode,
     episode: Option<(String, u64)>,
     step: usize,
@@ -168,6 +169,10 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
         let rows: Vec<Vec<f64>> = episode.expert.iter().map(|k| k.action().to_vec()).collect();
         return Ok(chunk_value(&rows, started));
     }
+    let policy = session
+        .policy
+        .as_mut()
+        .expect("MinD serves through its policy");
     let prompt = string(obs, "prompt").unwrap_or_default();
     let seed = number(obs, "episode/seed").unwrap_or(0);
     if session.episode.as_ref() != Some(&(prompt.clone(), seed)) {
@@ -182,7 +187,7 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
             gripper_travel_time: robots::panda::FINGER_OPEN / sim.finger_speed,
             expert_plan: Vec::new(),
         };
-        session.policy.reset(&start).map_err(|e| e.to_string())?;
+        policy.reset(&start).map_err(|e| e.to_string())?;
         session.episode = Some((prompt.clone(), seed));
         session.step = 0;
     }
@@ -193,7 +198,7 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
     .into_iter()
     .flatten()
     .collect();
-    let observation = Observation {
+    let mut observation = Observation {
         step: session.step,
         time: 0.0,
         instruction: prompt,
@@ -204,11 +209,8 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
     let horizon = 8;
     let mut rows = Vec::new();
     for i in 0..horizon {
-        let o = Observation {
-            step: observation.step + i,
-            ..observation.clone()
-        };
-        rows.push(session.policy.act(&o).map_err(|e| e.to_string())?);
+        observation.step = session.step + i;
+        rows.push(policy.act(&observation).map_err(|e| e.to_string())?);
     }
     session.step += horizon;
     Ok(chunk_value(&rows, started))
@@ -227,32 +229,22 @@ fn handle(args: &ServeArgs, mut stream: TcpStream) -> Result<(), String> {
     let mut socket = tungstenite::accept(stream).map_err(|e| format!("handshake: {e}"))?;
     let mode =
         crate::run::config::parse_action_mode(&args.action_mode).map_err(|e| e.to_string())?;
-    let policy: Box<dyn Policy> = match args.policy.as_str() {
-        "expert" => Box::new(policy::baselines::Zero::default()),
-        _ => {
-            let weights = match &args.checkpoint {
-                Some(dir) => policy::mind::policy::Weights::Checkpoint(dir.clone()),
-                None => policy::mind::policy::Weights::RandomInit {
-                    preset: args.mind_config.clone(),
-                    seed: 0,
-                },
-            };
-            Box::new(
-                policy::mind::policy::MindPolicy::new(weights, None).map_err(|e| e.to_string())?,
-            )
-        }
-    };
-    let mode = if args.policy == "expert" {
-        ActionMode::EePose
+    // The expert answers from the task's plan in `infer`; MinD through its policy.
+    let (policy, mode): (Option<Box<dyn Policy>>, ActionMode) = if args.policy == "expert" {
+        (None, ActionMode::EePose)
     } else {
-        mode
+        let weights = match &args.checkpoint {
+            Some(dir) => policy::mind::policy::Weights::Checkpoint(dir.clone()),
+            None => policy::mind::policy::Weights::RandomInit {
+                preset: args.mind_config.clone(),
+                seed: 0,
+            },
+        };
+        let mind =
+            policy::mind::policy::MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
+        (Some(Box::new(mind)), mode)
     };
-    // The expert answers from the task's plan (`infer`), not through its policy instance.
-    let name = if args.policy == "expert" {
-        "expert".to_string()
-    } else {
-        policy.name().to_string()
-    };
+    let name = policy.as_ref().map_or("expert", |p| p.name()).to_string();
     let metadata = Value::Map(vec![
         (Value::String("policy".into()), Value::String(name.into())),
         (

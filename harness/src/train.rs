@@ -7,6 +7,7 @@
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
+use std::rc::Rc;
 use std::time::Instant;
 
 use clap::{Args, ValueEnum};
@@ -211,20 +212,21 @@ struct Sampler<'a> {
     frames: usize,
     stride: usize,
     side: usize,
-    cache: HashMap<PathBuf, Vec<u8>>,
+    cache: HashMap<PathBuf, Rc<Vec<u8>>>,
     /// Frozen-autoencoder latents [C, h, w] of every (episode, step)'s front frame.
     latents: HashMap<(usize, usize), Vec<f32>>,
     latent_shape: [usize; 3],
 }
 
 impl Sampler<'_> {
-    fn frame(&mut self, episode: usize, step: usize) -> Result<Vec<u8>, Failure> {
+    /// A front frame's RGB bytes, shared with the cache rather than copied.
+    fn frame(&mut self, episode: usize, step: usize) -> Result<Rc<Vec<u8>>, Failure> {
         let path = self.episodes[episode]
             .dir
             .join("front")
             .join(format!("{step:06}.png"));
         if let Some(rgb) = self.cache.get(&path) {
-            return Ok(rgb.clone());
+            return Ok(Rc::clone(rgb));
         }
         let (w, h, rgb) = crate::render::image::read_rgb(&path)
             .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
@@ -235,9 +237,11 @@ impl Sampler<'_> {
                 self.side
             )));
         }
-        // Small datasets stay in memory; large ones are read as needed.
+        let rgb = Rc::new(rgb);
+        // Small datasets stay in memory (20,000 frames of 128 px: about 1 GB); larger ones are
+        // read as needed.
         if self.cache.len() < 20_000 {
-            self.cache.insert(path, rgb.clone());
+            self.cache.insert(path, Rc::clone(&rgb));
         }
         Ok(rgb)
     }

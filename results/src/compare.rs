@@ -98,11 +98,9 @@ pub fn compare(
         ));
     }
     let mut tasks = Vec::new();
-    for ((task, _), (variation, b)) in &base_groups {
-        let (_, c) = &current_groups[&(
-            task.clone(),
-            b.values().next().expect("non-empty").variation_index,
-        )];
+    for (key, (variation, b)) in &base_groups {
+        let task = &key.0;
+        let (_, c) = &current_groups[key];
         let seeds = |g: &Group<'_>| {
             let mut s: Vec<u64> = g.values().map(|r| r.seed).collect();
             s.sort_unstable();

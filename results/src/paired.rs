@@ -91,7 +91,11 @@ mod tests {
                 threshold + 1
             );
         }
-        assert!((fisher_lower(10, 25, 10, 25) - fisher_lower(10, 25, 10, 25)).abs() < 1e-15);
+        // Equal counts sit at the centre of a symmetric distribution: at least half of it below.
+        for k in [0, 5, 10, 20, 25] {
+            let p = fisher_lower(k, 25, k, 25);
+            assert!((0.5..=1.0).contains(&p), "{k}: {p}");
+        }
         assert!(fisher_lower(10, 25, 25, 25) > 0.99);
     }
 

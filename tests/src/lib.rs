@@ -40,3 +40,14 @@ pub fn stdout(output: &Output) -> String {
 pub fn stderr(output: &Output) -> String {
     String::from_utf8_lossy(&output.stderr).into_owned()
 }
+
+/// Runs `harness ARGS...`, fails the test with its stderr unless it succeeded, and returns stdout.
+pub fn run_ok(args: &[&str]) -> String {
+    let output = harness(args);
+    assert!(
+        output.status.success(),
+        "harness {args:?} failed: {}",
+        stderr(&output)
+    );
+    stdout(&output)
+}

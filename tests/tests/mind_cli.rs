@@ -4,21 +4,11 @@
 
 use std::path::Path;
 
-use e2e::{harness, stderr, stdout};
+use e2e::{harness, run_ok, stderr};
 use policy::mind::config::MindConfig;
 use policy::mind::model::Mind;
 use policy::ActionMode;
 use results::EpisodeRecord;
-
-fn run_ok(args: &[&str]) -> String {
-    let output = harness(args);
-    assert!(
-        output.status.success(),
-        "harness {args:?} failed: {}",
-        stderr(&output)
-    );
-    stdout(&output)
-}
 
 fn records(dir: &Path) -> Vec<EpisodeRecord> {
     let (mut records, truncated) = results::episodes_csv::read(&dir.join("episodes.csv")).unwrap();

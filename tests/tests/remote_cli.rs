@@ -272,11 +272,7 @@ fn the_python_example_server_drives_episodes() {
         );
         return;
     };
-    let port = TcpListener::bind("127.0.0.1:0")
-        .unwrap()
-        .local_addr()
-        .unwrap()
-        .port();
+    let port = free_port();
     let script = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../examples/python/policy_server.py"
@@ -285,14 +281,7 @@ fn the_python_example_server_drives_episodes() {
         .args([script, "--port", &port.to_string(), "--action-dim", "7"])
         .spawn()
         .unwrap();
-    let began = Instant::now();
-    while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(
-            began.elapsed() < Duration::from_secs(30),
-            "the Python server did not start"
-        );
-        std::thread::sleep(Duration::from_millis(100));
-    }
+    wait_for(port);
     let tmp = tempfile::tempdir().unwrap();
     let url = format!("ws://127.0.0.1:{port}");
     let (_, rs) = run(&url, &tmp.path().join("run"), &[]);

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
-use e2e::{harness, harness_bin, stderr, stdout};
+use e2e::{harness, harness_bin, run_ok, stderr};
 use results::EpisodeRecord;
 
 /// The records of a run folder in key order, without their timing columns.
@@ -14,16 +14,6 @@ fn outcomes(dir: &Path) -> Vec<EpisodeRecord> {
     assert!(!truncated, "{}: a cut-short line", dir.display());
     records.sort_by_key(|r| r.key());
     records.iter().map(|r| r.without_timing()).collect()
-}
-
-fn run_ok(args: &[&str]) -> String {
-    let output = harness(args);
-    assert!(
-        output.status.success(),
-        "harness {args:?} failed: {}",
-        stderr(&output)
-    );
-    stdout(&output)
 }
 
 fn path(dir: &tempfile::TempDir, name: &str) -> PathBuf {

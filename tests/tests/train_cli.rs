@@ -4,17 +4,7 @@
 
 use std::path::Path;
 
-use e2e::{harness, stderr, stdout};
-
-fn run_ok(args: &[&str]) -> String {
-    let output = harness(args);
-    assert!(
-        output.status.success(),
-        "harness {args:?} failed: {}",
-        stderr(&output)
-    );
-    stdout(&output)
-}
+use e2e::{harness, run_ok, stderr};
 
 /// The co-training (stage 2) rows of train_log.csv: step, lr, total, video, action, align,
 /// reconstruction, kl, samples/s, stage.

@@ -226,6 +226,7 @@ impl MindPolicy {
             }
             _ => {}
         }
+        // A lazy backend would defer the work: reading the (small) tokens back closes the stage.
         let _ = tokens.clone().into_data();
         episode.times.lodiff_calls += 1;
         episode.times.lodiff_s += (matched - started).as_secs_f64();

@@ -166,21 +166,12 @@ impl RemotePolicy {
         let mut map = Vec::new();
         for image in &observation.images {
             let key = match image.camera.as_str() {
-                "front" => &keys.image,
-                "wrist" => &keys.wrist_image,
-                other => {
-                    map.push((
-                        Value::String(format!("observation/{other}_image").into()),
-                        u8_array(
-                            &image.rgb,
-                            &[image.height as usize, image.width as usize, 3],
-                        ),
-                    ));
-                    continue;
-                }
+                "front" => keys.image.clone(),
+                "wrist" => keys.wrist_image.clone(),
+                other => format!("observation/{other}_image"),
             };
             map.push((
-                Value::String(key.clone().into()),
+                Value::String(key.into()),
                 u8_array(
                     &image.rgb,
                     &[image.height as usize, image.width as usize, 3],
