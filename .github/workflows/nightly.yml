@@ -1,4 +1,4 @@
-# Nightly regression run: the expert baseline re-run with the same seeds and compared
+# Nightly regression run: the expert and shipped-MinD baselines re-run with the same seeds and compared
 # (`harness nightly`: McNemar on flipped seeds, Holm across tasks, FPS within a tolerance).
 # FPS in the committed baseline was measured on the machine that wrote it: on hosted runners the
 # tolerance is wide; a self-hosted runner with its own baseline (`harness nightly --update`) can be
@@ -19,13 +19,22 @@ jobs:
       - uses: dtolnay/rust-toolchain@1.95.0
       - name: Build
         run: cargo build --release --locked -p harness
-      - name: Nightly comparison
+      - name: Nightly comparison (expert)
         run: |
           target/release/harness nightly --suite all --baseline results/baselines/expert.json \
             --fps-tolerance 0.6 --out runs/nightly
+      # MinD's floating point follows the CPU's vector units: on another CPU model a few seeds may
+      # flip either way; McNemar flags only a one-sided excess of pass->fail flips.
+      - name: Nightly comparison (shipped MinD tiny)
+        if: always()
+        run: |
+          target/release/harness nightly --suite all --baseline results/baselines/mind-tiny.json \
+            --fps-tolerance 0.6 --out runs/nightly-mind
       - name: Job summary
         if: always()
-        run: cat runs/nightly/comparison.md >> "$GITHUB_STEP_SUMMARY" || true
+        run: |
+          cat runs/nightly/comparison.md >> "$GITHUB_STEP_SUMMARY" || true
+          cat runs/nightly-mind/comparison.md >> "$GITHUB_STEP_SUMMARY" || true
       - uses: actions/upload-artifact@v4
         if: always()
         with:
@@ -36,5 +45,10 @@ jobs:
             runs/nightly/comparison.json
             runs/nightly/comparison.md
             runs/nightly/bmf.json
+            runs/nightly-mind/episodes.csv
+            runs/nightly-mind/summary.json
+            runs/nightly-mind/comparison.json
+            runs/nightly-mind/comparison.md
+            runs/nightly-mind/bmf.json
       # With a Bencher project (https://bencher.dev), track the BMF file:
       # - run: bencher run --adapter json --file runs/nightly/bmf.json --project mind-harness --branch main

@@ -52,6 +52,9 @@ pub enum Command {
     /// Co-train MinD on collected demonstrations (video, action and alignment losses), with a
     /// loss log, a plot, checkpoints and --resume.
     Train(crate::train::TrainArgs),
+    /// What a MinD checkpoint holds (models, action modes, sizes, provenance, hash); --export
+    /// writes a copy for shipping with f16 weights.
+    Checkpoint(crate::checkpoint_cmd::CheckpointArgs),
     /// Serve this project's policies (mind, expert) over openpi's websocket protocol, for Python
     /// clients such as openpi-client's WebsocketClientPolicy.
     Serve(crate::serve::ServeArgs),
@@ -84,6 +87,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Collect(args)) => crate::collect::collect(args),
         Some(Command::Train(args)) => crate::train::train(args),
         Some(Command::Serve(args)) => crate::serve::serve(args),
+        Some(Command::Checkpoint(args)) => crate::checkpoint_cmd::checkpoint(args),
         Some(Command::Nightly(args)) => match crate::nightly::nightly(args)? {
             true => Err(Failure::Negative(
                 "regression against the baseline (see the comparison above)".into(),

@@ -6,6 +6,7 @@
 pub mod bench;
 pub mod bench_episode;
 pub mod bench_policy;
+pub mod checkpoint_cmd;
 pub mod cli;
 pub mod collect;
 pub mod compare_cmd;

@@ -53,6 +53,9 @@ pub struct NightlyArgs {
     /// With --update: the policy of the new baseline.
     #[arg(long, default_value = "expert")]
     pub policy: String,
+    /// With --update and --policy mind: the checkpoint [default: the shipped one].
+    #[arg(long, value_name = "DIR", requires = "update")]
+    pub checkpoint: Option<PathBuf>,
     /// With --update: trials per task.
     #[arg(long, default_value_t = 25)]
     pub trials: usize,
@@ -108,6 +111,33 @@ fn write(path: &Path, text: &str) -> Result<(), Failure> {
         .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
 }
 
+/// A baseline of a MinD checkpoint compares only against the same weights: other weights are a
+/// different policy, for which the baseline has to be rewritten, not a regression.
+fn check_same_weights(config: &RunConfig, baseline: &Path) -> Result<(), Failure> {
+    // Random weights drawn from the seed (no checkpoint) need no check.
+    if config.policy != "mind" || (config.checkpoint.is_none() && config.random_init.is_some()) {
+        return Ok(());
+    }
+    let dir = config
+        .checkpoint
+        .clone()
+        .unwrap_or_else(policy::mind::model::shipped_checkpoint);
+    let hash = policy::mind::model::Mind::checkpoint_hash(&dir)
+        .map_err(|e| Failure::Input(format!("--baseline {}: {e}", baseline.display())))?;
+    if hash != config.checkpoint_hash {
+        return Err(Failure::Input(format!(
+            "--baseline {} was made with MinD weights {}, but {} now holds {}; rewrite it with \
+             `harness nightly --update --policy mind --baseline {}`",
+            baseline.display(),
+            &config.checkpoint_hash[..config.checkpoint_hash.len().min(12)],
+            dir.display(),
+            &hash[..12],
+            baseline.display()
+        )));
+    }
+    Ok(())
+}
+
 /// Whether a regression was found (the caller exits 1).
 pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
     let tasks = crate::run::config::expand_tasks(std::slice::from_ref(&args.suite))?;
@@ -133,6 +163,7 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
                 )));
             }
             let c = &b.config;
+            check_same_weights(c, &args.baseline)?;
             RunArgs {
                 tasks: tasks.clone(),
                 policy: Some(c.policy.clone()),
@@ -175,6 +206,7 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
         None => RunArgs {
             tasks: tasks.clone(),
             policy: Some(args.policy.clone()),
+            checkpoint: args.checkpoint.clone(),
             trials: Some(args.trials),
             workers: args.workers,
             out: Some(out.clone()),

@@ -37,7 +37,7 @@ pub struct ServeArgs {
     pub port: u16,
     #[arg(long, default_value = "127.0.0.1")]
     pub host: String,
-    /// MinD's checkpoint folder.
+    /// MinD's checkpoint folder [default: the shipped tiny checkpoint].
     #[arg(long, value_name = "DIR")]
     pub checkpoint: Option<PathBuf>,
     /// MinD with random weights (timing and plumbing only).
@@ -235,10 +235,13 @@ fn handle(args: &ServeArgs, mut stream: TcpStream) -> Result<(), String> {
     } else {
         let weights = match &args.checkpoint {
             Some(dir) => policy::mind::policy::Weights::Checkpoint(dir.clone()),
-            None => policy::mind::policy::Weights::RandomInit {
+            None if args.random_init => policy::mind::policy::Weights::RandomInit {
                 preset: args.mind_config.clone(),
                 seed: 0,
             },
+            None => {
+                policy::mind::policy::Weights::Checkpoint(policy::mind::model::shipped_checkpoint())
+            }
         };
         let mind =
             policy::mind::policy::MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
@@ -295,11 +298,6 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
             "--policy {}: harness serve serves mind or expert",
             args.policy
         )));
-    }
-    if args.policy == "mind" && args.checkpoint.is_none() && !args.random_init {
-        return Err(Failure::Input(
-            "--policy mind needs --checkpoint DIR or --random-init".into(),
-        ));
     }
     crate::run::config::parse_action_mode(&args.action_mode)?;
     let listener = TcpListener::bind((args.host.as_str(), args.port)).map_err(|e| {

@@ -49,7 +49,7 @@ pub struct TrainArgs {
     #[arg(long, default_value = "tiny")]
     pub config: String,
     /// The checkpoint folder (config.json, model.safetensors, optimizer.bpk, train_state.json,
-    /// train_log.csv, train_loss.png).
+    /// data_manifest.json, train_log.csv, train_loss.png).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     #[arg(long, default_value_t = 2000)]
@@ -303,10 +303,12 @@ impl Sampler<'_> {
         Ok(())
     }
 
+    /// `source`: what the clips are made of; `None` leaves them out (the action-only model never
+    /// sees them).
     fn batch(
         &mut self,
         size: usize,
-        use_latents: bool,
+        source: Option<ClipSource>,
         rng: &mut ChaCha8Rng,
         device: &Device,
     ) -> Result<Batch, Failure> {
@@ -320,9 +322,9 @@ impl Sampler<'_> {
             let crop = (side as f64 * uniform(rng, 0.9, 1.0)).round() as usize;
             let (x0, y0) = (index(rng, side - crop + 1), index(rng, side - crop + 1));
             let (gain, bias) = (uniform(rng, 0.8, 1.2), uniform(rng, -0.1, 0.1));
-            for k in 0..frames {
+            for k in 0..frames * usize::from(source.is_some()) {
                 let at = (t + k * self.stride).min(steps.len() - 1);
-                if use_latents {
+                if source == Some(ClipSource::Latents) {
                     pixels.extend(self.latents[&(e, at)].iter().copied());
                 } else {
                     let rgb = self.frame(e, steps[at].step)?;
@@ -358,15 +360,17 @@ impl Sampler<'_> {
             instructions.push(self.episodes[e].instruction.clone());
         }
         let [c, h, w] = self.latent_shape;
-        let (frames_tensor, latents) = if use_latents {
+        let (frames_tensor, latents) = match source {
             // [B, T, C, h, w] -> [B, C, T, h, w]
-            let clips: Tensor<5> = from_vec(pixels, [size, frames, c, h, w], device);
-            (None, Some(clips.swap_dims(1, 2)))
-        } else {
-            (
+            Some(ClipSource::Latents) => {
+                let clips: Tensor<5> = from_vec(pixels, [size, frames, c, h, w], device);
+                (None, Some(clips.swap_dims(1, 2)))
+            }
+            Some(ClipSource::Frames) => (
                 Some(from_vec(pixels, [size, frames, 3, side, side], device)),
                 None,
-            )
+            ),
+            None => (None, None),
         };
         Ok(Batch {
             frames: frames_tensor,
@@ -376,6 +380,14 @@ impl Sampler<'_> {
             actions: from_vec(actions, [size, chunk, dim], device),
         })
     }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum ClipSource {
+    /// The frozen autoencoder's cached latents.
+    Latents,
+    /// Augmented frames, for an autoencoder that trains with the rest.
+    Frames,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -425,6 +437,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         )));
     }
     config.actions = action_space(&episodes, mode);
+    config.video_pathway = args.ablation != Ablation::ActionOnly;
     let weights = LossWeights {
         video: if matches!(args.ablation, Ablation::NoVideoLoss | Ablation::ActionOnly) {
             0.0
@@ -464,6 +477,16 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::Input(format!("--out {}: {e}", args.out.display())))?;
         std::fs::write(&log_path, format!("{LOG_HEADER}\n"))
             .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))?;
+        // The checkpoint names the demonstrations it learnt from.
+        for (i, dir) in args.data.iter().enumerate() {
+            let name = match args.data.len() {
+                1 => "data_manifest.json".to_string(),
+                _ => format!("data_manifest_{i}.json"),
+            };
+            std::fs::copy(dir.join("manifest.json"), args.out.join(&name)).map_err(|e| {
+                Failure::Input(format!("{}: {e}", dir.join("manifest.json").display()))
+            })?;
+        }
         let mut mind = Mind::random_init_on(config.clone(), args.seed, device.clone())
             .map_err(|e| Failure::Input(e.to_string()))?;
         mind.random_init = false;
@@ -575,7 +598,12 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
     while state.step < args.steps {
         let began = Instant::now();
         let mut rng = step_rng(2, state.step);
-        let batch = sampler.batch(args.batch, two_stage, &mut rng, &device)?;
+        let source = match (weights.use_video, two_stage) {
+            (false, _) => None,
+            (true, true) => Some(ClipSource::Latents),
+            (true, false) => Some(ClipSource::Frames),
+        };
+        let batch = sampler.batch(args.batch, source, &mut rng, &device)?;
         let (loss, values): (_, LossValues) = losses(&mind, &batch, &weights, &mut rng);
         if !values.total.is_finite() {
             return Err(Failure::Negative(format!(

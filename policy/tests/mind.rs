@@ -170,6 +170,48 @@ fn save_then_load_reproduces_outputs_bitwise() {
 }
 
 #[test]
+fn half_precision_checkpoint_is_half_the_size_and_close() {
+    use policy::mind::model::WeightsDtype;
+    let mind = tiny(ActionMode::EeDelta);
+    let (full, half) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
+    mind.save(full.path()).unwrap();
+    mind.save_as(half.path(), WeightsDtype::F16).unwrap();
+    let size = |d: &tempfile::TempDir| {
+        std::fs::metadata(d.path().join("model.safetensors"))
+            .unwrap()
+            .len()
+    };
+    let ratio = size(&half) as f64 / size(&full) as f64;
+    assert!(
+        (0.49..0.56).contains(&ratio),
+        "f16 file / f32 file = {ratio}"
+    );
+    let loaded = Mind::load(half.path()).unwrap();
+    let (a, b) = (chunk(&mind, 11), chunk(&loaded, 11));
+    let gap = a
+        .iter()
+        .flatten()
+        .zip(b.iter().flatten())
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    let scale = a.iter().flatten().map(|x| x.abs()).fold(0.0, f64::max);
+    assert!(gap > 0.0, "f16 weights round, so the outputs move a little");
+    assert!(
+        gap < 0.02 * scale.max(1.0),
+        "f16 weights change the chunk by {gap} (scale {scale})"
+    );
+    // Saved again in f16, the loaded model loses nothing more: rounding happens once.
+    let again = tempfile::tempdir().unwrap();
+    loaded.save_as(again.path(), WeightsDtype::F16).unwrap();
+    let reloaded = Mind::load(again.path()).unwrap();
+    let bits = |c: &Vec<Vec<f64>>| c.iter().flatten().map(|v| v.to_bits()).collect::<Vec<_>>();
+    assert!(
+        bits(&chunk(&reloaded, 11)) == bits(&b),
+        "a second f16 save changed the outputs"
+    );
+}
+
+#[test]
 fn random_weights_follow_their_seed_on_any_thread() {
     let reference = chunk(&tiny(ActionMode::EeDelta), 1);
     let from_threads: Vec<Vec<Vec<f64>>> = std::thread::scope(|s| {
@@ -255,10 +297,23 @@ fn interventions_change_what_hidiff_sees() {
     ] {
         let mut policy = MindPolicy::new(random_init(), Some(intervention.clone())).unwrap();
         let actions = episode(&mut policy, 3, 16);
-        assert_ne!(actions, baseline, "{intervention:?}");
+        // Random weights drive most actions to their bounds, where another instruction's small
+        // change of the condition is clamped away; its effect is checked on the raw chunk below.
+        if !matches!(intervention, Intervention::SwapInstruction(_)) {
+            assert_ne!(actions, baseline, "{intervention:?}");
+        }
         assert!(policy.name().contains(&intervention.label()));
         assert!(policy.notes().contains("intervention="));
     }
+    let mind = tiny(ActionMode::EeDelta);
+    let raw_plan = |instruction: &str| {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let text = mind.encode_instruction(instruction);
+        let latent = mind.imagine(mind.encode_image(&image(128, 0)).unwrap(), &text, &mut rng);
+        let tokens = mind.match_latent(&latent);
+        mind.plan(mind.condition(&state(), &text), tokens, &mut rng)
+    };
+    assert_ne!(raw_plan("close the box"), raw_plan("open the drawer"));
     let mut frozen = MindPolicy::new(random_init(), Some(Intervention::FreezeLodiff)).unwrap();
     episode(&mut frozen, 3, 24);
     assert!(
@@ -285,4 +340,42 @@ fn a_missing_camera_is_an_episode_error_naming_it() {
         error.contains("front") && error.contains("--cameras"),
         "{error}"
     );
+}
+
+#[test]
+fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
+    let mut config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
+    config.video_pathway = false;
+    let dir = tempfile::tempdir().unwrap();
+    Mind::random_init(config, 3)
+        .unwrap()
+        .save(dir.path())
+        .unwrap();
+    let mut policy = MindPolicy::new(Weights::Checkpoint(dir.path().to_path_buf()), None).unwrap();
+    let run = |policy: &mut MindPolicy, shift: u8| -> Vec<Vec<f64>> {
+        policy.reset(&start(9)).unwrap();
+        (0..16)
+            .map(|step| {
+                let observation = Observation {
+                    step,
+                    time: step as f64 * 0.05,
+                    instruction: "close the box".into(),
+                    images: vec![match shift {
+                        0 => image(128, step as u8),
+                        // A black frame: as far from the pattern as a frame gets.
+                        _ => Image {
+                            rgb: vec![0; 128 * 128 * 3],
+                            ..image(128, 0)
+                        },
+                    }],
+                    state: state(),
+                };
+                policy.act(&observation).unwrap()
+            })
+            .collect()
+    };
+    let a = run(&mut policy, 0);
+    let notes = policy.notes();
+    assert!(notes.contains("lodiff_calls=0 hidiff_calls=2"), "{notes}");
+    assert_eq!(run(&mut policy, 1), a, "other images, the same actions");
 }

@@ -200,3 +200,85 @@ fn the_committed_expert_baseline_reads_and_covers_every_task() {
     assert_eq!(file["config"]["tasks"].as_array().unwrap().len(), 10);
     assert_eq!(file["episodes"].as_array().unwrap().len(), 275);
 }
+
+#[test]
+fn the_committed_mind_baseline_is_of_the_shipped_checkpoint() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../results/baselines/mind-tiny.json"
+    );
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
+    assert_eq!(file["format"], "harness-baseline/1");
+    assert_eq!(file["config"]["policy"], "mind");
+    assert!(
+        file["config"]["checkpoint"].is_null(),
+        "the shipped checkpoint, no path"
+    );
+    assert_eq!(file["config"]["tasks"].as_array().unwrap().len(), 10);
+    // Nightly refuses a baseline whose weights are not the shipped ones; this keeps the two in
+    // step when the checkpoint is retrained.
+    let shipped =
+        policy::mind::model::Mind::checkpoint_hash(&policy::mind::model::shipped_checkpoint())
+            .unwrap();
+    assert_eq!(file["config"]["checkpoint_hash"], shipped.as_str());
+    let episodes = file["episodes"].as_array().unwrap();
+    assert_eq!(episodes.len(), 275);
+    assert!(episodes
+        .iter()
+        .all(|e| e["checkpoint_hash"] == shipped.as_str()));
+}
+
+#[test]
+fn nightly_refuses_a_mind_baseline_of_other_weights() {
+    use policy::mind::{config::MindConfig, model::Mind};
+    let tmp = tempfile::tempdir().unwrap();
+    let checkpoint = tmp.path().join("ckpt");
+    let save = |seed| {
+        let config = MindConfig::preset("tiny", policy::ActionMode::EePose).unwrap();
+        Mind::random_init(config, seed)
+            .unwrap()
+            .save(&checkpoint)
+            .unwrap();
+    };
+    save(1);
+    let baseline = tmp.path().join("mind.json");
+    let b = baseline.to_str().unwrap();
+    let first = tmp.path().join("first");
+    let update = [
+        "nightly",
+        "--update",
+        "--policy",
+        "mind",
+        "--checkpoint",
+        checkpoint.to_str().unwrap(),
+        "--suite",
+        "close_box",
+        "--trials",
+        "2",
+        "--baseline",
+        b,
+        "--out",
+        first.to_str().unwrap(),
+    ];
+    let output = harness(&update);
+    assert!(output.status.success(), "{}", stderr(&output));
+    // Other weights in the same folder: not a regression to measure but a different policy.
+    save(2);
+    let output = harness(&[
+        "nightly",
+        "--suite",
+        "close_box",
+        "--baseline",
+        b,
+        "--out",
+        tmp.path().join("night").to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    let err = stderr(&output);
+    assert!(
+        err.contains("was made with MinD weights") && err.contains("--update"),
+        "{err}"
+    );
+    assert!(!tmp.path().join("night").exists(), "refused before running");
+}

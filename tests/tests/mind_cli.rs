@@ -238,3 +238,106 @@ fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
         stderr(&output)
     );
 }
+
+#[test]
+fn checkpoint_export_halves_the_weights_and_keeps_the_layout() {
+    let tmp = tempfile::tempdir().unwrap();
+    let checkpoint = tmp.path().join("ckpt");
+    for (mode, seed) in [(ActionMode::EePose, 1), (ActionMode::EeDelta, 2)] {
+        let config = MindConfig::preset("tiny", mode).unwrap();
+        Mind::random_init(config, seed)
+            .unwrap()
+            .save(&checkpoint.join(mode.name()))
+            .unwrap();
+    }
+    std::fs::write(checkpoint.join("ee_pose/train_log.csv"), "step\n").unwrap();
+    std::fs::write(checkpoint.join("ee_pose/optimizer.bpk"), "state").unwrap();
+    let shipped = tmp.path().join("shipped");
+    let text = run_ok(&[
+        "checkpoint",
+        checkpoint.to_str().unwrap(),
+        "--export",
+        shipped.to_str().unwrap(),
+    ]);
+    assert!(
+        text.contains("2 model(s)") && text.contains("f16"),
+        "{text}"
+    );
+    let size = |p: &Path| {
+        std::fs::metadata(p.join("model.safetensors"))
+            .unwrap()
+            .len() as f64
+    };
+    for mode in ["ee_pose", "ee_delta"] {
+        let ratio = size(&shipped.join(mode)) / size(&checkpoint.join(mode));
+        assert!(ratio < 0.56, "{mode}: f16 / f32 = {ratio}");
+    }
+    assert!(shipped.join("ee_pose/train_log.csv").is_file());
+    assert!(
+        !shipped.join("ee_pose/optimizer.bpk").exists(),
+        "no optimizer state is shipped"
+    );
+    let models = Mind::load_all(&shipped).unwrap();
+    assert_eq!(models.len(), 2);
+    // Exporting over a folder that has files is refused, and nothing is overwritten.
+    let output = harness(&[
+        "checkpoint",
+        checkpoint.to_str().unwrap(),
+        "--export",
+        shipped.to_str().unwrap(),
+    ]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(stderr(&output).contains("not empty"), "{}", stderr(&output));
+    // Not a checkpoint: exit 2 naming the file that is missing.
+    let output = harness(&["checkpoint", tmp.path().to_str().unwrap()]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        stderr(&output).contains("config.json"),
+        "{}",
+        stderr(&output)
+    );
+}
+
+#[test]
+fn policy_mind_runs_the_shipped_checkpoint_by_default() {
+    let shipped = policy::mind::model::shipped_checkpoint();
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("run");
+    run_ok(&[&MIND[..], &["--out", out.to_str().unwrap()]].concat());
+    let rs = records(&out);
+    assert_eq!(rs.len(), 3);
+    assert_eq!(
+        rs[0].checkpoint_hash,
+        Mind::checkpoint_hash(&shipped).unwrap()
+    );
+    assert!(
+        rs.iter().all(|r| r.policy == "mind-tiny (shipped)"),
+        "{:?}",
+        rs[0].policy
+    );
+    let run = json(&out.join("run.json"));
+    assert!(
+        run["config"]["checkpoint"].is_null(),
+        "no machine path is recorded: {run}"
+    );
+    // Every shipped model is a trained one, in f16, within the size the repository allows.
+    let models = Mind::load_all(&shipped).unwrap();
+    let modes: Vec<&str> = models
+        .iter()
+        .map(|m| m.config.actions.mode.name())
+        .collect();
+    assert_eq!(modes, ["ee_delta", "ee_pose"]);
+    assert!(models
+        .iter()
+        .all(|m| !m.random_init && m.provenance.starts_with("trained")));
+    let bytes: u64 = Mind::checkpoint_dirs(&shipped)
+        .unwrap()
+        .iter()
+        .map(|d| {
+            std::fs::metadata(d.join("model.safetensors"))
+                .unwrap()
+                .len()
+        })
+        .sum();
+    assert!(bytes < 50_000_000, "{bytes} bytes");
+}

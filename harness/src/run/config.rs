@@ -19,11 +19,12 @@ pub struct RunArgs {
     #[arg(long = "task", value_name = "TASK")]
     #[serde(default)]
     pub tasks: Vec<String>,
-    /// The policy: expert (the default until MinD ships a checkpoint), random, zero, mind (with
-    /// --checkpoint DIR or --random-init), or remote (an openpi-protocol server at --policy-url).
+    /// The policy: expert (the default), random, zero, mind (the shipped tiny checkpoint, or
+    /// --checkpoint DIR, or --random-init), or remote (an openpi-protocol server at --policy-url).
     #[arg(long)]
     pub policy: Option<String>,
-    /// A policy checkpoint folder (MinD: config.json + model.safetensors).
+    /// A policy checkpoint folder (MinD: config.json + model.safetensors, or one such folder per
+    /// action mode) [default for mind: the shipped tiny checkpoint, policy/checkpoints/mind-tiny].
     #[arg(long, value_name = "DIR")]
     pub checkpoint: Option<PathBuf>,
     /// Run MinD with random weights (for timing and plumbing; it has learned nothing). Every
@@ -516,11 +517,33 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
                 intervention,
             })
         }
-        (None, false) => Err(Failure::Input(
-            "--policy mind needs weights: --checkpoint DIR (a MinD checkpoint folder; a trained \
-             one ships with issue #10), or --random-init to run random weights"
-                .into(),
-        )),
+        (None, false) => {
+            // The shipped checkpoint; results record no path (it is the repository's own, found
+            // wherever the repository is), only its hash.
+            if args.mind_config.is_some() {
+                return Err(Failure::Input(
+                    "--mind-config: the shipped checkpoint is tiny; --mind-config goes with \
+                     --random-init"
+                        .into(),
+                ));
+            }
+            let dir = policy::mind::model::shipped_checkpoint();
+            let hash = Mind::checkpoint_hash(&dir).map_err(|e| {
+                Failure::Input(format!(
+                    "--policy mind without --checkpoint runs the shipped checkpoint, which is not \
+                     readable here ({e}); this binary looks for it in the repository it was built \
+                     from. Pass --checkpoint DIR, or --random-init"
+                ))
+            })?;
+            Mind::load_all(&dir)
+                .map_err(|e| Failure::Input(format!("the shipped MinD checkpoint: {e}")))?;
+            Ok(MindSettings {
+                checkpoint: None,
+                checkpoint_hash: hash,
+                random_init: None,
+                intervention,
+            })
+        }
     }
 }
 
@@ -533,6 +556,7 @@ impl RunConfig {
         }
         let mut label = match &self.random_init {
             Some(preset) => format!("mind-{preset} (random init)"),
+            None if self.checkpoint.is_none() => "mind-tiny (shipped)".to_string(),
             None => "mind".to_string(),
         };
         if let Some(intervention) = &self.intervention {

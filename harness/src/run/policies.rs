@@ -27,11 +27,7 @@ pub fn make(config: &RunConfig) -> Result<Box<dyn Policy>, Failure> {
             preset: preset.clone(),
             seed: config.seed,
         },
-        (None, None) => {
-            return Err(Failure::Input(
-                "--policy mind needs --checkpoint DIR or --random-init".into(),
-            ))
-        }
+        (None, None) => Weights::Checkpoint(policy::mind::model::shipped_checkpoint()),
     };
     let intervention = config
         .intervention

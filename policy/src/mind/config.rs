@@ -25,6 +25,10 @@ pub struct MindConfig {
     pub camera: String,
     /// Whether the instruction reaches the networks (the paper: yes; MinD's code: an empty prompt).
     pub text_input: bool,
+    /// Whether HiDiff sees LoDiff's imagined latent. Off in the action-only baseline (the paper's
+    /// Table 3), which is trained and run with its video tokens zero and never runs LoDiff.
+    #[serde(default = "enabled")]
+    pub video_pathway: bool,
     pub autoencoder: AutoencoderConfig,
     pub unet: UnetConfig,
     pub text: TextConfig,
@@ -311,6 +315,7 @@ impl MindConfig {
             frames: 4,
             camera: "front".to_string(),
             text_input: true,
+            video_pathway: true,
             autoencoder,
             unet,
             text,
@@ -423,4 +428,8 @@ impl MindConfig {
         )?;
         Ok(())
     }
+}
+
+fn enabled() -> bool {
+    true
 }

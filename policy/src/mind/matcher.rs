@@ -84,7 +84,7 @@ impl DiffMatcher {
         for layer in &self.layers {
             x = layer.forward(x, None);
         }
-        match (
+        let tokens = match (
             &self.queries,
             &self.query_projection,
             &self.cross_attention,
@@ -96,6 +96,18 @@ impl DiffMatcher {
             }
             (_, _, _, Some(projection)) => projection.forward(x),
             _ => unreachable!("a matcher has query tokens or a frame projection"),
-        }
+        };
+        unit_scale(tokens)
     }
+}
+
+/// Each token standardised over its features (a layer norm without parameters). The alignment
+/// loss pulls phi(v_t, t) towards a stop-gradient copy of the same network's phi(v_0, 0); with
+/// unbounded outputs the two chase each other's scale upwards (in training the loss went from 0.02
+/// to 1e8 within 400 steps and took the action loss with it). Standardised tokens keep z_t at unit
+/// scale for HiDiff as well.
+fn unit_scale(tokens: Tensor<3>) -> Tensor<3> {
+    let centred = tokens.clone() - tokens.mean_dim(2);
+    let variance = centred.clone().powf_scalar(2.0).mean_dim(2);
+    centred / (variance + 1e-5).sqrt()
 }

@@ -7,8 +7,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
-use burn::store::{ModuleSnapshot, SafetensorsStore};
-use burn::tensor::{Device, Tensor};
+use burn::store::{FloatCastAdapter, ModuleSnapshot, SafetensorsStore};
+use burn::tensor::{DType, Device, Tensor};
 use robots::random::{gaussian, ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
@@ -84,6 +84,20 @@ pub const RANDOM_PROVENANCE: &str = "random init";
 pub const CHECKPOINT_FORMAT: &str = "mind-checkpoint/1";
 pub const CONFIG_FILE: &str = "config.json";
 pub const WEIGHTS_FILE: &str = "model.safetensors";
+
+/// The trained checkpoint this repository ships (`tiny`, one model per action mode), which
+/// `--policy mind` runs when no other is given. Its path is fixed at build time: the repository's
+/// `policy/checkpoints/mind-tiny`.
+pub fn shipped_checkpoint() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("checkpoints/mind-tiny")
+}
+
+/// How a checkpoint stores its weights.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WeightsDtype {
+    F32,
+    F16,
+}
 
 /// Parameters per part.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
@@ -259,7 +273,10 @@ impl Mind {
             let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
             MindNet::new(&file.config, &device)
         };
-        let mut store = SafetensorsStore::from_file(&weights);
+        // Shipped checkpoints store their weights in f16 (half the size); the model always runs
+        // in f32, and an f32 file passes through unchanged.
+        let mut store = SafetensorsStore::from_file(&weights)
+            .with_from_adapter(FloatCastAdapter::to(DType::F32));
         let result = net
             .load_from(&mut store)
             .map_err(|e| error(&weights, format!("cannot load the weights: {e}")))?;
@@ -285,8 +302,14 @@ impl Mind {
         })
     }
 
-    /// Writes the checkpoint folder (created if needed).
+    /// Writes the checkpoint folder (created if needed), weights in f32.
     pub fn save(&self, dir: &Path) -> Result<(), MindError> {
+        self.save_as(dir, WeightsDtype::F32)
+    }
+
+    /// Writes the checkpoint folder with its weights stored as `dtype` (f16 halves the size of a
+    /// shipped checkpoint; loading casts back to f32).
+    pub fn save_as(&self, dir: &Path, dtype: WeightsDtype) -> Result<(), MindError> {
         let error = |path: &Path, e: String| MindError::Checkpoint {
             path: path.to_path_buf(),
             message: e,
@@ -303,6 +326,9 @@ impl Mind {
             .map_err(|e| error(&config_path, e.to_string()))?;
         let weights = dir.join(WEIGHTS_FILE);
         let mut store = SafetensorsStore::from_file(&weights).overwrite(true);
+        if dtype == WeightsDtype::F16 {
+            store = store.with_to_adapter(FloatCastAdapter::to(DType::F16));
+        }
         self.net
             .save_into(&mut store)
             .map_err(|e| error(&weights, e.to_string()))
@@ -507,6 +533,17 @@ impl Mind {
             .into_iter()
             .map(f64::from)
             .collect()
+    }
+
+    /// The video tokens of a model without its video pathway (the action-only baseline): zeros,
+    /// as in its training.
+    pub fn blank_video_tokens(&self) -> Tensor<3> {
+        let count = if self.config.matcher.query_tokens {
+            self.config.matcher.tokens
+        } else {
+            self.config.frames
+        };
+        Tensor::zeros([1, count, self.config.dit.hidden], &self.device)
     }
 
     /// Standard-normal noise of `shape` from `rng` (not the backend's generator, so a seed gives

@@ -210,6 +210,10 @@ impl MindPolicy {
                 ))
             })?;
         let started = Instant::now();
+        if !mind.config.video_pathway {
+            episode.tokens = Some((mind.blank_video_tokens(), observation.step));
+            return Ok(());
+        }
         let first = mind
             .encode_image(image)
             .map_err(|e| PolicyError::Failed(e.to_string()))?;
