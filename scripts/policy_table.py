@@ -22,7 +22,7 @@ def wilson(k, n, z=1.959963984540054):
     centre = p + z * z / (2 * n)
     spread = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
     denom = 1 + z * z / n
-    return ((centre - spread) / denom, (centre + spread) / denom)
+    return (max(0.0, (centre - spread) / denom), min(1.0, (centre + spread) / denom))
 
 
 def load(folder):
@@ -42,7 +42,7 @@ def cell(rows):
         per_run[r["run"]].append(r["success_once"] == "true")
     rates = [100 * sum(v) / len(v) for v in per_run.values()]
     spread = f", {statistics.mean(rates):.0f} ± {statistics.stdev(rates):.0f}" if len(rates) > 1 else ""
-    return f"{k}/{n} = {100 * k / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]{spread}"
+    return f"{k}/{n} = {100 * k / n:.1f}% [{100 * lo:.1f}, {100 * hi:.1f}]{spread}"
 
 
 def hz(rows):

@@ -98,7 +98,8 @@ fn compare_flags_real_regressions_and_not_noise() {
 
     // Another base seed: no pairs, so Fisher.
     let other = base_run(tmp.path(), "7");
-    let (code, out, err) = compare(&base, &other, &["--json"]);
+    // Two real runs' speeds differ with the load of the tests beside them; speed is checked above.
+    let (code, out, err) = compare(&base, &other, &["--json", "--fps-tolerance", "10"]);
     assert_eq!(code, Some(0), "{err}");
     assert!(out.contains("\"test\": \"fisher\""), "{out}");
 

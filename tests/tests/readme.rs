@@ -36,14 +36,26 @@ fn readme_mind_examples_run() {
         .lines()
         .filter_map(|l| l.trim().strip_prefix("cargo run --release -p harness -- "))
         .map(|l| l.split(" #").next().unwrap().trim())
-        // `serve` runs until stopped (tested in remote_cli.rs); checkpoints need training first.
-        .filter(|l| l.contains("mind") && !l.contains("--checkpoint") && !l.starts_with("serve"))
+        // `serve` runs until stopped (tested in remote_cli.rs); `--checkpoint DIR` examples need
+        // a training run first (the shipped checkpoint, the default, is run).
+        .filter(|l| {
+            l.contains("--policy mind") && !l.contains("--checkpoint") && !l.starts_with("serve")
+        })
         .collect();
     assert!(examples.len() >= 3, "the README lost its MinD examples");
     let tmp = tempfile::tempdir().unwrap();
     for (i, example) in examples.iter().enumerate() {
-        let mut args: Vec<String> = example.split_whitespace().map(String::from).collect();
-        // Shortened: one trial of a few steps each, but every option as written.
+        let mut args: Vec<String> = Vec::new();
+        let mut words = example.split_whitespace();
+        while let Some(word) = words.next() {
+            // The size and place of a run are the test's to set.
+            if ["--out", "--runs", "--trials", "--workers"].contains(&word) {
+                words.next();
+            } else {
+                args.push(word.to_string());
+            }
+        }
+        // Shortened: one trial of a few steps each, but every other option as written.
         if args[0] == "bench" {
             args.extend(["--calls", "1", "--warmup", "0"].map(String::from));
         } else {

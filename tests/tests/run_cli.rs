@@ -230,9 +230,20 @@ fn bad_input_is_a_clear_error_with_a_non_zero_exit() {
             "unknown policy 'gpt'",
         ),
         (
-            vec!["--task", "close_box", "--policy", "mind", "--out", o],
+            // Without --checkpoint MinD runs the shipped tiny weights; another preset needs
+            // --random-init.
+            vec![
+                "--task",
+                "close_box",
+                "--policy",
+                "mind",
+                "--mind-config",
+                "small",
+                "--out",
+                o,
+            ],
             2,
-            "--random-init",
+            "goes with --random-init",
         ),
         (
             vec![
