@@ -3,13 +3,6 @@ use std::process::ExitCode;
 use clap::Parser;
 
 fn main() -> ExitCode {
-    // `harness ... | head` closes the pipe early; like other Unix tools, end quietly then instead
-    // of panicking in println! (Rust ignores SIGPIPE by default).
-    #[cfg(unix)]
-    // SAFETY: restores the default disposition of one signal, before any thread exists.
-    unsafe {
-        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
-    }
     // Without a session (XDG_RUNTIME_DIR unset, as on CI and servers), Mesa's Vulkan device-select
     // layer prints an error per Vulkan instance while probing Wayland; it only orders devices, which
     // the renderer does itself. Set before any thread exists.
