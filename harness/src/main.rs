@@ -26,11 +26,30 @@ fn main() -> ExitCode {
     }
     let cli = harness::cli::Cli::parse();
     harness::logging::init(cli.verbose);
-    match harness::cli::run(cli) {
-        Ok(()) => ExitCode::SUCCESS,
+    let code = match harness::cli::run(cli) {
+        Ok(()) => 0,
         Err(failure) => {
             eprintln!("error: {failure}");
-            ExitCode::from(failure.exit_code())
+            failure.exit_code()
         }
+    };
+    exit_without_teardown(code)
+}
+
+/// Ends the process without the C library's exit handlers. Mesa's LLVM-based drivers (llvmpipe,
+/// lavapipe) run global destructors at exit that can race their own worker threads: a CI run
+/// aborted with "double free or corruption" after both its episodes were written. By now every
+/// result is on disk and every file closed (everything `run` made is dropped), so nothing is left
+/// for those handlers to do but crash.
+fn exit_without_teardown(code: u8) -> ExitCode {
+    use std::io::Write;
+    let _ = std::io::stdout().flush();
+    let _ = std::io::stderr().flush();
+    #[cfg(unix)]
+    // SAFETY: _exit ends the process at once; no Rust state is used afterwards.
+    unsafe {
+        libc::_exit(i32::from(code))
     }
+    #[cfg(not(unix))]
+    ExitCode::from(code)
 }
