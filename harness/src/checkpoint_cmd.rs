@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use policy::mind::model::{Mind, WeightsDtype, CONFIG_FILE, WEIGHTS_FILE};
+use policy::mind::model::{Mind, WeightsDtype, WEIGHTS_FILE};
 
 use crate::failure::Failure;
 
@@ -114,7 +114,7 @@ fn copy_records(from: &Path, to: &Path) -> Result<(), Failure> {
         let name = entry.file_name().to_string_lossy().to_string();
         let keep = RECORDS.contains(&name.as_str())
             || (name.starts_with("data_manifest") && name.ends_with(".json"));
-        if keep && name != CONFIG_FILE {
+        if keep {
             std::fs::copy(entry.path(), to.join(&name))
                 .map_err(|e| Failure::Input(format!("{}: {e}", entry.path().display())))?;
         }

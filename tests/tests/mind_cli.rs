@@ -174,10 +174,8 @@ fn bench_policy_splits_the_stages() {
     assert_eq!(report["random_init"], true);
 }
 
-#[test]
-fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
-    let tmp = tempfile::tempdir().unwrap();
-    let checkpoint = tmp.path().join("ckpt");
+/// A checkpoint folder of random tiny models, `ee_pose/` and `ee_delta/`.
+fn random_checkpoint_per_mode(checkpoint: &Path) {
     for (mode, seed) in [(ActionMode::EePose, 1), (ActionMode::EeDelta, 2)] {
         let config = MindConfig::preset("tiny", mode).unwrap();
         Mind::random_init(config, seed)
@@ -185,6 +183,13 @@ fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
             .save(&checkpoint.join(mode.name()))
             .unwrap();
     }
+}
+
+#[test]
+fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
+    let tmp = tempfile::tempdir().unwrap();
+    let checkpoint = tmp.path().join("ckpt");
+    random_checkpoint_per_mode(&checkpoint);
     let out = tmp.path().join("run");
     run_ok(&[
         "--task",
@@ -243,13 +248,7 @@ fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
 fn checkpoint_export_halves_the_weights_and_keeps_the_layout() {
     let tmp = tempfile::tempdir().unwrap();
     let checkpoint = tmp.path().join("ckpt");
-    for (mode, seed) in [(ActionMode::EePose, 1), (ActionMode::EeDelta, 2)] {
-        let config = MindConfig::preset("tiny", mode).unwrap();
-        Mind::random_init(config, seed)
-            .unwrap()
-            .save(&checkpoint.join(mode.name()))
-            .unwrap();
-    }
+    random_checkpoint_per_mode(&checkpoint);
     std::fs::write(checkpoint.join("ee_pose/train_log.csv"), "step\n").unwrap();
     std::fs::write(checkpoint.join("ee_pose/optimizer.bpk"), "state").unwrap();
     let shipped = tmp.path().join("shipped");
