@@ -3,11 +3,14 @@
 use std::fmt;
 
 /// Exit codes: 1 when the command ran but the answer is negative (an unreachable IK target),
-/// 2 when the input is unusable (bad arguments, a malformed URDF), like clap's own usage errors.
+/// 2 when the input is unusable (bad arguments, a malformed URDF), like clap's own usage errors,
+/// 3 when an output cannot be written (disk full, permission denied).
 #[derive(Debug)]
 pub enum Failure {
     /// The input cannot be used; the message names it and says what to do.
     Input(String),
+    /// Writing an output failed; the message names the path and the system's reason.
+    Io(String),
     /// The command ran and the result is a failure (e.g. IK did not converge).
     Negative(String),
     /// The requested feature does not exist yet.
@@ -19,6 +22,7 @@ impl Failure {
         match self {
             Failure::Negative(_) | Failure::NotYet(_) => 1,
             Failure::Input(_) => 2,
+            Failure::Io(_) => 3,
         }
     }
 }
@@ -26,12 +30,21 @@ impl Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::Input(m) | Failure::Negative(m) | Failure::NotYet(m) => f.write_str(m),
+            Failure::Input(m) | Failure::Io(m) | Failure::Negative(m) | Failure::NotYet(m) => {
+                f.write_str(m)
+            }
         }
     }
 }
 
 impl std::error::Error for Failure {}
+
+impl Failure {
+    /// A failure to write `path`.
+    pub fn io(path: &std::path::Path, error: impl fmt::Display) -> Failure {
+        Failure::Io(format!("cannot write {}: {error}", path.display()))
+    }
+}
 
 /// Turns any error about the user's input into [`Failure::Input`].
 pub fn input<E: fmt::Display>(err: E) -> Failure {

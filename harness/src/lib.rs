@@ -1,29 +1,23 @@
 //! The engine and the CLI of the benchmark harness.
 //!
-//! Today: the `harness` binary with its `robot` subcommands over the `robots` crate. The rapier world,
-//! the wgpu renderer, the episode loop and evaluation runs land here next (issues [B], [C], [F]).
+//! The engine, which never prints, exits or parses arguments:
+//! - [`sim`]: the rapier world built from a task's scene; [`render`]: the wgpu renderer of a world;
+//! - [`engine`]: one task episode stepped action by action ([`engine::Env`]), the API every client
+//!   (the CLI, the Python package) drives;
+//! - [`rollout`]: a policy's episode on the engine, reported to [`rollout::EpisodeSink`]s;
+//!   [`recording`]: the sinks (MCAP, GIF, demonstrations);
+//! - [`run`]: evaluation runs from a typed [`run::config::RunConfig`]: plans, workers, run folders,
+//!   merging.
+//!
+//! Its clients: [`cli`], one thin file per subcommand of the `harness` binary. [`failure`]: how a
+//! command fails and its exit code; [`logging`]: `tracing` on stderr.
 
-pub mod bench;
-pub mod bench_episode;
-pub mod bench_policy;
-pub mod checkpoint_cmd;
 pub mod cli;
-pub mod collect;
-pub mod compare_cmd;
-pub mod episode;
+pub mod engine;
 pub mod failure;
-pub mod list_cmd;
 pub mod logging;
-pub mod nightly;
 pub mod recording;
 pub mod render;
-pub mod render_cmd;
-pub mod replay_cmd;
-pub mod report_cmd;
-pub mod robot_cmd;
 pub mod rollout;
 pub mod run;
-pub mod serve;
 pub mod sim;
-pub mod train;
-pub mod train_plot;

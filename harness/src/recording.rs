@@ -1,15 +1,19 @@
-//! Recording an episode as MCAP ([`results::mcap_log`]): the scene once, then per control step the
+//! Recording an episode as MCAP, as a GIF ([`VideoSink`]) or as a demonstration ([`DemoSink`]):
+//! the episode loop's sinks. MCAP ([`results::mcap_log`]): the scene once, then per control step the
 //! cameras, every body's and link's frame, the joints, the action and the task's progress with the
 //! world's state hash (what `harness replay --verify` checks).
 
 use std::collections::BTreeMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use nalgebra::{Isometry3, Vector3};
-use policy::Observation;
+use policy::demos::DemoWriter;
+use policy::{ActionMode, EpisodeStart, Observation};
 use rapier3d::prelude::RigidBodyHandle;
 use results::mcap_log::{Calibration, Entity, EpisodeLog, Primitive, StepLog, Transform};
 
+use crate::engine::{EpisodeConfig, Env, StepOutcome};
+use crate::rollout::{EpisodeSink, RolloutResult};
 use crate::sim::convert::pose_from_rapier;
 use crate::sim::World;
 
@@ -114,7 +118,7 @@ impl Recorder {
         let calibrations: Vec<(String, Calibration)> = cameras
             .iter()
             .filter_map(|name| {
-                let view = world.camera_view(name, image_size, image_size)?;
+                let view = crate::render::camera_view(world, name, image_size, image_size)?;
                 let k = view.intrinsics;
                 Some((
                     name.clone(),
@@ -184,7 +188,7 @@ impl Recorder {
             .map(|((_, name), pose)| ("world".to_string(), name.clone(), transform(pose)))
             .collect();
         for name in &self.cameras {
-            if let Some(view) = world.camera_view(name, self.image_size, self.image_size) {
+            if let Some(view) = crate::render::camera_view(world, name, self.image_size, self.image_size) {
                 transforms.push((
                     "world".to_string(),
                     format!("camera_{name}"),
@@ -196,7 +200,7 @@ impl Recorder {
             .images
             .iter()
             .map(|image| {
-                crate::render::image::rgb_png(image.width, image.height, &image.rgb)
+                results::png::rgb_png(image.width, image.height, &image.rgb)
                     .map(|png| (image.camera.clone(), png))
                     .map_err(|e| format!("PNG: {e}"))
             })
@@ -289,5 +293,214 @@ impl VideoRecorder {
         let mut frame = gif::Frame::from_rgb_speed(self.width, self.height, &rgb, 10);
         frame.delay = self.delay;
         self.encoder.write_frame(&frame).map_err(|e| e.to_string())
+    }
+}
+
+/// [`Recorder`] as an [`EpisodeSink`]: an MCAP file at `path`, with the policy's checkpoint hash
+/// in its metadata.
+pub struct McapSink {
+    path: PathBuf,
+    checkpoint_hash: String,
+    recorder: Option<Recorder>,
+    observed: Option<Observed>,
+}
+
+impl McapSink {
+    pub fn new(path: PathBuf, checkpoint_hash: String) -> McapSink {
+        McapSink {
+            path,
+            checkpoint_hash,
+            recorder: None,
+            observed: None,
+        }
+    }
+}
+
+fn running(env: &Env) -> Result<&World, String> {
+    env.world().ok_or_else(|| "no episode is running".to_string())
+}
+
+impl EpisodeSink for McapSink {
+    fn part(&self) -> &'static str {
+        "recording"
+    }
+
+    fn start(&mut self, env: &Env) -> Result<(), String> {
+        let config = env.config();
+        self.recorder = Some(Recorder::create(
+            &self.path,
+            running(env)?,
+            env.rendered_cameras(),
+            config.image_size,
+            config.action_mode.name(),
+        )?);
+        Ok(())
+    }
+
+    fn before_action(&mut self, env: &Env, _: &Observation, _: &[f64]) -> Result<(), String> {
+        if let Some(r) = &self.recorder {
+            self.observed = Some(r.observe(running(env)?));
+        }
+        Ok(())
+    }
+
+    fn after_action(
+        &mut self,
+        env: &Env,
+        observation: &Observation,
+        action: &[f64],
+        outcome: &StepOutcome,
+    ) -> Result<(), String> {
+        if let (Some(r), Some(observed)) = (self.recorder.as_mut(), self.observed.take()) {
+            let outcome = (outcome.success, outcome.progress);
+            r.step(&observed, observation, action, running(env)?, outcome)?;
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, env: &Env, policy: &str, result: &RolloutResult) -> Result<(), String> {
+        let Some(recorder) = self.recorder.take() else {
+            return Ok(());
+        };
+        let start = env.start().ok_or("no episode is running")?;
+        let mut metadata = recording_metadata(start, policy, env.config(), result);
+        metadata.insert("checkpoint_hash".into(), self.checkpoint_hash.clone());
+        recorder.finish(metadata)
+    }
+}
+
+/// The MCAP metadata record: what the episode was (enough to replay it) and how it went.
+fn recording_metadata(
+    start: &EpisodeStart,
+    policy: &str,
+    config: &EpisodeConfig,
+    result: &RolloutResult,
+) -> BTreeMap<String, String> {
+    [
+        ("task", start.task.clone()),
+        ("variation", start.variation.to_string()),
+        ("seed", start.seed.to_string()),
+        ("instruction", start.instruction.clone()),
+        ("policy", policy.to_string()),
+        ("action_mode", config.action_mode.name().to_string()),
+        ("grasp", config.sim.grasp.name().to_string()),
+        ("max_steps", config.max_steps.to_string()),
+        ("success_once", result.success_once.to_string()),
+        ("success_at_end", result.success_at_end.to_string()),
+        ("status", result.status.name().to_string()),
+        ("steps", result.steps.to_string()),
+        ("harness_version", env!("CARGO_PKG_VERSION").to_string()),
+    ]
+    .into_iter()
+    .map(|(k, v)| (k.to_string(), v))
+    .collect()
+}
+
+/// [`VideoRecorder`] as an [`EpisodeSink`]: a GIF at `path` of the rendered cameras (nothing
+/// when none are rendered).
+pub struct VideoSink {
+    path: PathBuf,
+    video: Option<VideoRecorder>,
+}
+
+impl VideoSink {
+    pub fn new(path: PathBuf) -> VideoSink {
+        VideoSink { path, video: None }
+    }
+}
+
+impl EpisodeSink for VideoSink {
+    fn part(&self) -> &'static str {
+        "video"
+    }
+
+    fn start(&mut self, env: &Env) -> Result<(), String> {
+        let cameras = env.rendered_cameras();
+        if cameras.is_empty() {
+            return Ok(());
+        }
+        let config = env.config();
+        // A keyframe action takes many control periods: half a second a frame reads better.
+        let per_frame = if config.action_mode == ActionMode::EePose {
+            0.5
+        } else {
+            config.sim.control_dt()
+        };
+        self.video = Some(VideoRecorder::create(
+            &self.path,
+            cameras.len(),
+            config.image_size,
+            per_frame,
+        )?);
+        Ok(())
+    }
+
+    fn before_action(&mut self, _: &Env, observation: &Observation, _: &[f64]) -> Result<(), String> {
+        match self.video.as_mut() {
+            Some(v) => v.frame(&observation.images),
+            None => Ok(()),
+        }
+    }
+
+    fn finish(&mut self, _: &Env, _: &str, _: &RolloutResult) -> Result<(), String> {
+        // The encoder writes the GIF's trailer when dropped.
+        self.video = None;
+        Ok(())
+    }
+}
+
+/// [`DemoWriter`] as an [`EpisodeSink`]: a demonstration folder (`harness collect`).
+pub struct DemoSink {
+    dir: PathBuf,
+    writer: Option<DemoWriter>,
+}
+
+impl DemoSink {
+    pub fn new(dir: PathBuf) -> DemoSink {
+        DemoSink { dir, writer: None }
+    }
+}
+
+impl EpisodeSink for DemoSink {
+    fn part(&self) -> &'static str {
+        "demonstration"
+    }
+
+    fn start(&mut self, env: &Env) -> Result<(), String> {
+        let config = env.config();
+        self.writer = Some(DemoWriter::create(
+            &self.dir,
+            env.rendered_cameras(),
+            config.action_mode,
+            config.sim.control_dt(),
+        )?);
+        Ok(())
+    }
+
+    fn after_action(
+        &mut self,
+        env: &Env,
+        observation: &Observation,
+        action: &[f64],
+        outcome: &StepOutcome,
+    ) -> Result<(), String> {
+        let after = running(env)?.robot_state();
+        match self.writer.as_mut() {
+            Some(w) => w.step(
+                observation,
+                action,
+                &after,
+                outcome.control_periods,
+                outcome.success,
+            ),
+            None => Ok(()),
+        }
+    }
+
+    fn finish(&mut self, _: &Env, _: &str, _: &RolloutResult) -> Result<(), String> {
+        match self.writer.take() {
+            Some(w) => w.finish(),
+            None => Ok(()),
+        }
     }
 }

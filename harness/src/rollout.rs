@@ -1,32 +1,17 @@
-//! One episode of a policy in the simulated world: observe (render the cameras, read the robot),
-//! ask the policy, act, check success; timed part by part.
+//! One episode of a policy on the engine ([`crate::engine::Env`]): observe, ask the policy, act,
+//! check success; timed part by part. What happens is reported to sinks ([`EpisodeSink`]: the
+//! MCAP recording, the GIF, the demonstration writer), which the loop knows only through the
+//! trait.
 
 use std::time::Instant;
 
-use policy::{ActionMode, EpisodeStart, Image, Observation, Policy};
-use tasks::conditions::{all_hold, progress};
+use policy::{ActionMode, EpisodeStart, Observation, Policy};
 use tasks::{Episode, Task};
 
 pub use results::Status;
 
-use crate::render::{CameraRequest, Outputs, Renderer};
-use crate::sim::{SimConfig, World};
-
-/// How episodes are run (the same for every episode of an evaluation).
-#[derive(Debug, Clone, PartialEq)]
-pub struct RolloutConfig {
-    pub action_mode: ActionMode,
-    /// Most actions per episode.
-    pub max_steps: usize,
-    /// Cameras rendered into each observation (none: no rendering).
-    pub cameras: Vec<String>,
-    pub image_size: u32,
-    pub sim: SimConfig,
-    /// Keep acting after the first success until the step limit (RLBench ends the episode there).
-    pub continue_after_success: bool,
-    /// Render the cameras even for a policy that reads no images (to time the whole loop).
-    pub force_render: bool,
-}
+use crate::engine::{episode_start, EpisodeConfig, Env, StepOutcome};
+use crate::sim::SimConfig;
 
 #[derive(Debug, Clone, PartialEq)]
 pub struct RolloutResult {
@@ -51,306 +36,192 @@ pub struct RolloutResult {
     pub render_seconds: f64,
 }
 
-/// What the policy is told at the start of `episode`.
-pub fn episode_start(
-    task: &dyn Task,
-    variation: usize,
-    seed: u64,
-    episode: &Episode,
-    config: &RolloutConfig,
-) -> EpisodeStart {
-    EpisodeStart {
-        task: task.name().to_string(),
-        variation,
-        seed,
-        instruction: episode.instruction.clone(),
-        action_mode: config.action_mode,
-        control_dt: config.sim.control_dt(),
-        gripper_travel_time: robots::panda::FINGER_OPEN / config.sim.finger_speed,
-        expert_plan: episode.expert.iter().map(|k| k.action()).collect(),
+impl RolloutResult {
+    /// An episode that ended with `message` before (or instead of) running.
+    pub fn failed(message: String) -> RolloutResult {
+        RolloutResult {
+            success_once: false,
+            success_at_end: false,
+            first_success_step: None,
+            steps: 0,
+            control_steps: 0,
+            status: Status::Error,
+            error: Some(message),
+            progress: None,
+            rejected_actions: 0,
+            sim_time: 0.0,
+            wall_time: 0.0,
+            policy_seconds: 0.0,
+            physics_seconds: 0.0,
+            render_seconds: 0.0,
+        }
     }
 }
 
-/// Runs one episode. Never panics on a failing part: the result carries the error status instead.
+/// Something that follows an episode as it runs (a recording, a video, a demonstration). An
+/// error ends the episode with an error status naming [`EpisodeSink::part`].
+pub trait EpisodeSink {
+    /// The part's name in an error status (`recording`, `video`, `demonstration`).
+    fn part(&self) -> &'static str;
+    /// The episode has started: the world is settled and the policy reset.
+    fn start(&mut self, env: &Env) -> Result<(), String>;
+    /// The policy chose `action` from `observation`; the world has not moved yet.
+    fn before_action(
+        &mut self,
+        _env: &Env,
+        _observation: &Observation,
+        _action: &[f64],
+    ) -> Result<(), String> {
+        Ok(())
+    }
+    /// The world after `action`.
+    fn after_action(
+        &mut self,
+        _env: &Env,
+        _observation: &Observation,
+        _action: &[f64],
+        _outcome: &StepOutcome,
+    ) -> Result<(), String> {
+        Ok(())
+    }
+    /// The episode is over (`result` is final but for the wall time).
+    fn finish(&mut self, env: &Env, policy: &str, result: &RolloutResult) -> Result<(), String>;
+}
+
+/// Runs `episode` with `policy` on `env`, reporting to `sinks`. Never panics on a failing part:
+/// the result carries the error status instead. The cameras are rendered when the policy reads
+/// images, when the configuration forces it, or when a sink follows the episode.
 pub fn rollout(
-    episode: &Episode,
+    env: &mut Env,
+    episode: Episode,
     start: &EpisodeStart,
     policy: &mut dyn Policy,
-    renderer: Option<&mut Renderer>,
-    config: &RolloutConfig,
+    sinks: &mut [&mut dyn EpisodeSink],
 ) -> RolloutResult {
-    rollout_recorded(
-        episode,
-        start,
-        policy,
-        renderer,
-        config,
-        &Recording::default(),
-    )
-}
-
-/// Where an episode is recorded to.
-#[derive(Debug, Clone, Default)]
-pub struct Recording {
-    /// An MCAP file for Foxglove.
-    pub mcap: Option<std::path::PathBuf>,
-    /// An animated GIF of the cameras.
-    pub video: Option<std::path::PathBuf>,
-    /// The policy's checkpoint hash, for the MCAP metadata (empty for policies without one).
-    pub checkpoint_hash: String,
-    /// A demonstration folder (`harness collect`): frames, states and actions of every step.
-    pub demo: Option<std::path::PathBuf>,
-}
-
-/// [`rollout`], recording the episode as asked (the cameras are then rendered whatever the policy
-/// reads).
-pub fn rollout_recorded(
-    episode: &Episode,
-    start: &EpisodeStart,
-    policy: &mut dyn Policy,
-    mut renderer: Option<&mut Renderer>,
-    config: &RolloutConfig,
-    recording: &Recording,
-) -> RolloutResult {
-    let record = recording.mcap.as_deref();
-    let recording_any =
-        recording.mcap.is_some() || recording.video.is_some() || recording.demo.is_some();
     let began = Instant::now();
-    let mut result = RolloutResult {
-        success_once: false,
-        success_at_end: false,
-        first_success_step: None,
-        steps: 0,
-        control_steps: 0,
-        status: Status::Timeout,
-        error: None,
-        progress: None,
-        rejected_actions: 0,
-        sim_time: 0.0,
-        wall_time: 0.0,
-        policy_seconds: 0.0,
-        physics_seconds: 0.0,
-        render_seconds: 0.0,
-    };
-    let fail = |mut result: RolloutResult, message: String| {
+    let mut result = RolloutResult::failed(String::new());
+    result.status = Status::Timeout;
+    result.error = None;
+    let fail = |mut result: RolloutResult, env: &Env, message: String| {
+        let times = env.times();
+        result.physics_seconds = times.physics;
+        result.render_seconds = times.render;
         result.status = Status::Error;
         result.error = Some(message);
         result.wall_time = began.elapsed().as_secs_f64();
         result
     };
-    let t = Instant::now();
-    let mut world = match crate::episode::start(episode, config.sim.clone()) {
-        Ok(world) => world,
-        Err(e) => return fail(result, format!("simulation: {e}")),
-    };
-    result.physics_seconds += t.elapsed().as_secs_f64();
-    let settled_time = world.time();
-    let settled_steps = world.physics_steps();
-    let cameras: Vec<CameraRequest> = config
-        .cameras
-        .iter()
-        .map(|name| CameraRequest {
-            name: name.clone(),
-            width: config.image_size,
-            height: config.image_size,
-        })
-        .collect();
-    // A policy that does not read images gets none: nothing is rendered for it.
-    if cameras.is_empty() || !(policy.uses_images() || config.force_render || recording_any) {
-        renderer = None;
-    }
-    if let Some(r) = renderer.as_deref_mut() {
-        let t = Instant::now();
-        if let Err(e) = r.load(&world) {
-            return fail(result, format!("renderer: {e}"));
-        }
-        result.render_seconds += t.elapsed().as_secs_f64();
+    let render = policy.uses_images() || env.config().force_render || !sinks.is_empty();
+    if let Err(e) = env.reset_to(episode, start.clone(), render) {
+        return fail(result, env, e.to_string());
     }
     if let Err(e) = policy.reset(start) {
-        return fail(result, format!("policy: {e}"));
+        return fail(result, env, format!("policy: {e}"));
     }
-    let recorded_cameras: Vec<String> = if renderer.is_some() {
-        config.cameras.clone()
-    } else {
-        Vec::new()
-    };
-    let mut recorder = match record {
-        Some(path) => match crate::recording::Recorder::create(
-            path,
-            &world,
-            &recorded_cameras,
-            config.image_size,
-            config.action_mode.name(),
-        ) {
-            Ok(r) => Some(r),
-            Err(e) => return fail(result, format!("recording: {e}")),
-        },
-        None => None,
-    };
-    let mut video = match &recording.video {
-        Some(path) if !recorded_cameras.is_empty() => {
-            let per_frame = if config.action_mode == ActionMode::EePose {
-                0.5
-            } else {
-                config.sim.control_dt()
-            };
-            match crate::recording::VideoRecorder::create(
-                path,
-                recorded_cameras.len(),
-                config.image_size,
-                per_frame,
-            ) {
-                Ok(v) => Some(v),
-                Err(e) => return fail(result, format!("video: {e}")),
-            }
+    for sink in sinks.iter_mut() {
+        if let Err(e) = sink.start(env) {
+            return fail(result, env, format!("{}: {e}", sink.part()));
         }
-        _ => None,
-    };
-    let mut demo = match &recording.demo {
-        Some(dir) => match crate::collect::DemoWriter::create(
-            dir,
-            &recorded_cameras,
-            config.action_mode,
-            config.sim.control_dt(),
-        ) {
-            Ok(d) => Some(d),
-            Err(e) => return fail(result, format!("demonstration: {e}")),
-        },
-        None => None,
-    };
-    let mut succeeded = |w: &World| all_hold(&episode.success, w);
-    while result.steps < config.max_steps {
-        let mut images = Vec::with_capacity(cameras.len());
-        if let Some(r) = renderer.as_deref_mut() {
-            let t = Instant::now();
-            match r.render(&world, &cameras, Outputs::RGB) {
-                Ok(frames) => images.extend(frames.into_iter().map(|f| Image {
-                    camera: f.camera.name,
-                    width: config.image_size,
-                    height: config.image_size,
-                    rgb: f.rgb.unwrap_or_default(),
-                })),
-                Err(e) => return fail(result, format!("renderer: {e}")),
-            }
-            result.render_seconds += t.elapsed().as_secs_f64();
-        }
-        let observation = Observation {
-            step: result.steps,
-            time: world.time() - settled_time,
-            instruction: start.instruction.clone(),
-            images,
-            state: world.robot_state(),
+    }
+    let (max_steps, continue_after) = (env.config().max_steps, env.config().continue_after_success);
+    while result.steps < max_steps {
+        let observation = match env.observe() {
+            Ok(o) => o,
+            Err(e) => return fail(result, env, e.to_string()),
         };
         let t = Instant::now();
         let action = match policy.act(&observation) {
             Ok(action) => action,
-            Err(e) => return fail(result, format!("policy: {e}")),
+            Err(e) => return fail(result, env, format!("policy: {e}")),
         };
         result.policy_seconds += t.elapsed().as_secs_f64();
-        let observed = recorder.as_ref().map(|r| r.observe(&world));
-        if let Some(v) = video.as_mut() {
-            if let Err(e) = v.frame(&observation.images) {
-                return fail(result, format!("video: {e}"));
+        for sink in sinks.iter_mut() {
+            if let Err(e) = sink.before_action(env, &observation, &action) {
+                return fail(result, env, format!("{}: {e}", sink.part()));
             }
         }
-        let t = Instant::now();
-        let physics_before = world.physics_steps();
-        let report = world.act(config.action_mode, &action, &mut succeeded);
-        result.physics_seconds += t.elapsed().as_secs_f64();
-        if let Err(e) = report {
-            return fail(result, format!("simulation: {e}"));
-        }
-        result.steps += 1;
-        result.progress = progress(&episode.success, &world);
+        let outcome = match env.step(&action) {
+            Ok(outcome) => outcome,
+            Err(e) => return fail(result, env, e.to_string()),
+        };
+        result.steps = outcome.steps;
+        result.progress = outcome.progress;
         if let Some(p) = result.progress {
             tracing::trace!("step {}: progress {p:.3}", result.steps);
         }
-        let success = all_hold(&episode.success, &world);
-        if let Some(d) = demo.as_mut() {
-            let periods =
-                ((world.physics_steps() - physics_before) as usize) / world.config.substeps();
-            if let Err(e) = d.step(
-                &observation,
-                &action,
-                &world.robot_state(),
-                periods,
-                success,
-            ) {
-                return fail(result, format!("demonstration: {e}"));
+        for sink in sinks.iter_mut() {
+            if let Err(e) = sink.after_action(env, &observation, &action, &outcome) {
+                return fail(result, env, format!("{}: {e}", sink.part()));
             }
         }
-        if let (Some(r), Some(observed)) = (recorder.as_mut(), observed) {
-            if let Err(e) = r.step(
-                &observed,
-                &observation,
-                &action,
-                &world,
-                (success, result.progress),
-            ) {
-                return fail(result, format!("recording: {e}"));
-            }
-        }
-        if success && !result.success_once {
+        if outcome.success && !result.success_once {
             result.success_once = true;
             result.first_success_step = Some(result.steps);
         }
-        if success && !config.continue_after_success {
+        if outcome.success && !continue_after {
             break;
         }
     }
-    result.success_at_end = all_hold(&episode.success, &world);
+    result.success_at_end = env.success();
     result.status = if result.success_once {
         Status::Ok
     } else {
         Status::Timeout
     };
+    let world = env.world().expect("the episode is running");
     result.rejected_actions = world.rejected_actions;
-    result.sim_time = world.time() - settled_time;
-    result.control_steps =
-        ((world.physics_steps() - settled_steps) as usize) / world.config.substeps();
-    if let Some(d) = demo {
-        if let Err(e) = d.finish() {
-            return fail(result, format!("demonstration: {e}"));
-        }
-    }
-    if let Some(r) = recorder {
-        let mut metadata = recording_metadata(start, policy.name(), config, &result);
-        metadata.insert("checkpoint_hash".into(), recording.checkpoint_hash.clone());
-        if let Err(e) = r.finish(metadata) {
-            return fail(result, format!("recording: {e}"));
+    (result.sim_time, result.control_steps) = env.elapsed();
+    let times = env.times();
+    result.physics_seconds = times.physics;
+    result.render_seconds = times.render;
+    for sink in sinks.iter_mut() {
+        if let Err(e) = sink.finish(env, policy.name(), &result) {
+            return fail(result, env, format!("{}: {e}", sink.part()));
         }
     }
     result.wall_time = began.elapsed().as_secs_f64();
     result
 }
 
-/// The MCAP metadata record: what the episode was (enough to replay it) and how it went.
-fn recording_metadata(
-    start: &EpisodeStart,
-    policy: &str,
-    config: &RolloutConfig,
-    result: &RolloutResult,
-) -> std::collections::BTreeMap<String, String> {
-    let grasp = match config.sim.grasp {
-        crate::sim::GraspMode::Attach => "attach",
-        crate::sim::GraspMode::Physical => "physical",
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpertOutcome {
+    pub success: bool,
+    /// Actions taken (at most the task's step limit in the mode).
+    pub actions: usize,
+    pub control_steps: usize,
+    /// The task's graded progress after the last step (the removed fraction of marks), if any.
+    pub progress: Option<f64>,
+    pub error: Option<String>,
+}
+
+/// Runs the expert in the task's own action mode ([`Task::default_action_mode`]).
+pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> ExpertOutcome {
+    run_expert_in(task, episode, config, task.default_action_mode())
+}
+
+/// Runs the scripted expert ([`policy::expert::Expert`]) without cameras, stopping at the first
+/// success: in `ee_pose` its keyframes one action each, in `ee_delta` the same keyframes followed
+/// step by step, for at most the task's step limit in the mode.
+pub fn run_expert_in(
+    task: &dyn Task,
+    episode: &Episode,
+    config: SimConfig,
+    mode: ActionMode,
+) -> ExpertOutcome {
+    let config = EpisodeConfig {
+        sim: config,
+        image_size: 0,
+        ..EpisodeConfig::for_task(task, Some(mode))
     };
-    [
-        ("task", start.task.clone()),
-        ("variation", start.variation.to_string()),
-        ("seed", start.seed.to_string()),
-        ("instruction", start.instruction.clone()),
-        ("policy", policy.to_string()),
-        ("action_mode", config.action_mode.name().to_string()),
-        ("grasp", grasp.to_string()),
-        ("max_steps", config.max_steps.to_string()),
-        ("success_once", result.success_once.to_string()),
-        ("success_at_end", result.success_at_end.to_string()),
-        ("status", result.status.name().to_string()),
-        ("steps", result.steps.to_string()),
-        ("harness_version", env!("CARGO_PKG_VERSION").to_string()),
-    ]
-    .into_iter()
-    .map(|(k, v)| (k.to_string(), v))
-    .collect()
+    let start = episode_start(task, 0, 0, episode, &config);
+    let mut env = Env::new(config, None);
+    let mut expert = policy::expert::Expert::new();
+    let result = rollout(&mut env, episode.clone(), &start, &mut expert, &mut []);
+    ExpertOutcome {
+        success: result.success_once,
+        actions: result.steps,
+        control_steps: result.control_steps,
+        progress: result.progress,
+        error: result.error,
+    }
 }

@@ -1,7 +1,7 @@
 //! The engine pieces behind the real-world tasks: a plug's friction and detent in its socket, and
 //! marks that a wiper removes only where its face passes over them in contact.
 
-use harness::episode::start;
+use harness::engine::start_world as start;
 use harness::sim::{scenes, SimConfig, World};
 use nalgebra::{Isometry3, Point3, Vector3};
 use tasks::{Body, BodyKind, Marks, Shape, WorldView};

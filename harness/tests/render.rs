@@ -130,15 +130,15 @@ fn golden_images_match_on_every_backend() {
             let path = golden_path(name);
             if update && backend_name == "gl" {
                 std::fs::create_dir_all(path.parent().unwrap()).unwrap();
-                render::image::write_rgb(&path, SIZE, SIZE, &rgb).unwrap();
+                results::png::write_rgb(&path, SIZE, SIZE, &rgb).unwrap();
                 continue;
             }
-            let (w, h, want) = render::image::read_rgb(&path)
+            let (w, h, want) = results::png::read_rgb(&path)
                 .unwrap_or_else(|e| panic!("{}: {e} (UPDATE_GOLDEN=1 writes it)", path.display()));
             assert_eq!((w, h), (SIZE, SIZE));
             if let Some(why) = compare(&rgb, &want) {
                 let failed = std::env::temp_dir().join(format!("{name}_{backend_name}_got.png"));
-                render::image::write_rgb(&failed, SIZE, SIZE, &rgb).unwrap();
+                results::png::write_rgb(&failed, SIZE, SIZE, &rgb).unwrap();
                 panic!(
                     "{name} on {backend_name}: {why}; the render is at {}",
                     failed.display()
@@ -150,7 +150,7 @@ fn golden_images_match_on_every_backend() {
 
 #[test]
 fn the_golden_comparison_catches_blank_mirrored_and_miscoloured_images() {
-    let (_, _, want) = render::image::read_rgb(&golden_path("anchor_front")).unwrap();
+    let (_, _, want) = results::png::read_rgb(&golden_path("anchor_front")).unwrap();
     assert!(compare(&want, &want).is_none());
     let blank = vec![want[0]; want.len()];
     assert!(compare(&blank, &want).is_some(), "a blank image must fail");
@@ -427,11 +427,11 @@ fn shadows_and_msaa_change_the_image_but_not_depth_or_segmentation() {
             "{backend_name}: depth must not depend on image quality"
         );
         if std::env::var("UPDATE_GOLDEN").is_ok() && backend_name == "gl" {
-            render::image::write_rgb(&golden_path("anchor_front_shadows_msaa"), SIZE, SIZE, b)
+            results::png::write_rgb(&golden_path("anchor_front_shadows_msaa"), SIZE, SIZE, b)
                 .unwrap();
         }
         let (_, _, want) =
-            render::image::read_rgb(&golden_path("anchor_front_shadows_msaa")).unwrap();
+            results::png::read_rgb(&golden_path("anchor_front_shadows_msaa")).unwrap();
         if let Some(why) = compare(b, &want) {
             panic!("shadows + MSAA golden on {backend_name}: {why}");
         }
@@ -460,10 +460,10 @@ fn wiped_marks_disappear_from_the_rendered_board() {
     let episode = tasks::episode(task.as_ref(), 0, 0).unwrap();
     for (backend_name, backend) in backends() {
         let mut renderer = open(backend);
-        let mut world = harness::episode::start(&episode, SimConfig::default()).unwrap();
+        let mut world = harness::engine::start_world(&episode, SimConfig::default()).unwrap();
         let board = renderer_board_id(&mut renderer, &world);
         let first = render_one(&mut renderer, &world, "front", Outputs::ALL);
-        let config = harness::rollout::RolloutConfig {
+        let config = harness::engine::EpisodeConfig {
             action_mode: ActionMode::EeDelta,
             max_steps: 400,
             cameras: Vec::new(),
@@ -472,7 +472,7 @@ fn wiped_marks_disappear_from_the_rendered_board() {
             continue_after_success: false,
             force_render: false,
         };
-        let start = harness::rollout::episode_start(task.as_ref(), 0, 0, &episode, &config);
+        let start = harness::engine::episode_start(task.as_ref(), 0, 0, &episode, &config);
         let mut expert = policy::expert::Expert::new();
         expert.reset(&start).unwrap();
         let mut never = |_: &World| false;
@@ -512,7 +512,7 @@ fn wiped_marks_disappear_from_the_rendered_board() {
         if backend_name == "gl" && std::env::var("UPDATE_GOLDEN").is_ok() {
             let docs = Path::new(env!("CARGO_MANIFEST_DIR")).join("../docs/tasks");
             for (frame, stage) in [(&first, "start"), (&halfway, "half"), (&last, "end")] {
-                render::image::write_rgb(
+                results::png::write_rgb(
                     &docs.join(format!("wipe_whiteboard_{stage}.png")),
                     SIZE,
                     SIZE,
@@ -558,7 +558,7 @@ impl Policy for LookingExpert {
 fn the_episode_loop_hands_a_vision_policy_its_cameras_every_step() {
     let task = tasks::find("unplug_charger").unwrap();
     let episode = tasks::episode(task.as_ref(), 0, 1).unwrap();
-    let config = harness::rollout::RolloutConfig {
+    let config = harness::engine::EpisodeConfig {
         action_mode: ActionMode::EeDelta,
         max_steps: 200,
         cameras: vec!["front".into(), "wrist".into()],
@@ -567,15 +567,16 @@ fn the_episode_loop_hands_a_vision_policy_its_cameras_every_step() {
         continue_after_success: false,
         force_render: false,
     };
-    let start = harness::rollout::episode_start(task.as_ref(), 0, 1, &episode, &config);
+    let start = harness::engine::episode_start(task.as_ref(), 0, 1, &episode, &config);
     for (backend_name, backend) in backends() {
-        let mut renderer = open(backend);
+        let renderer = open(backend);
         let mut policy = LookingExpert {
             expert: policy::expert::Expert::new(),
             seen: Vec::new(),
         };
+        let mut env = harness::engine::Env::new(config.clone(), Some(renderer));
         let result =
-            harness::rollout::rollout(&episode, &start, &mut policy, Some(&mut renderer), &config);
+            harness::rollout::rollout(&mut env, episode.clone(), &start, &mut policy, &mut []);
         assert!(result.success_once, "{backend_name}: {result:?}");
         assert_eq!(policy.seen.len(), result.steps);
         for images in &policy.seen {

@@ -2,7 +2,7 @@
 //! nothing nor acting at random succeeds more than once (the bar of issues #5 and #6), so the initial
 //! state and noise do not trigger success.
 
-use harness::episode::start;
+use harness::engine::start_world as start;
 use harness::sim::{SimConfig, World};
 use policy::ActionMode;
 use robots::random::{gaussian, uniform, ChaCha8Rng, SeedableRng};

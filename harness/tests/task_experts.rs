@@ -2,7 +2,7 @@
 //! (`ee_pose` keyframes on RLBench, `ee_delta` steps on the real-world tasks). The bar is at least
 //! 24 successes (issues #5 and #6), and 20 for pick_and_place in the `physical` grasp mode.
 
-use harness::episode::{run_expert, run_expert_in};
+use harness::rollout::{run_expert, run_expert_in};
 use harness::sim::{GraspMode, SimConfig};
 use policy::ActionMode;
 

@@ -131,3 +131,16 @@ pub fn rewrite(path: &Path, records: &[EpisodeRecord]) -> Result<(), CsvError> {
     write_all(&tmp, records)?;
     std::fs::rename(&tmp, path).map_err(io(path))
 }
+
+/// The records of a run: a run folder (its `episodes.csv`) or an `episodes.csv` itself; a cut-short
+/// last line is dropped.
+pub fn read_run(path: &Path) -> Result<Vec<EpisodeRecord>, String> {
+    let file = if path.is_dir() {
+        path.join("episodes.csv")
+    } else {
+        path.to_path_buf()
+    };
+    read(&file)
+        .map(|(records, _)| records)
+        .map_err(|e| format!("{e} (give a run folder with episodes.csv)"))
+}

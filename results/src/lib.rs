@@ -14,6 +14,7 @@ pub mod episodes_csv;
 pub mod mcap_log;
 mod mcap_schemas;
 pub mod paired;
+pub mod png;
 pub mod record;
 pub mod stats;
 pub mod summary;

@@ -212,7 +212,7 @@ impl Summary {
                 "-".to_string()
             };
             lines.push(format!(
-                "{:<38} {:>4} {:>5}  {:<22} {:<15} {:>9.1} {:>9.1}",
+                "{:<38} {:>4} {:>5}  {:<22} {:<15} {:>9.1} {:>9}",
                 name,
                 r.n,
                 r.successes,
@@ -224,9 +224,19 @@ impl Summary {
                 ),
                 runs,
                 r.median_control_hz,
-                r.median_policy_hz
+                policy_rate(r.median_policy_hz)
             ));
         }
         lines.join("\n")
+    }
+}
+
+/// A policy's rate for the terminal table: `-` where the policy takes under a microsecond per
+/// action (a scripted policy, whose rate would only measure the clock), or none was measured.
+pub fn policy_rate(hz: f64) -> String {
+    if hz.is_finite() && hz <= 1e6 {
+        format!("{hz:.1}")
+    } else {
+        "-".to_string()
     }
 }

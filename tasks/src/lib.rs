@@ -41,3 +41,38 @@ pub fn all() -> Vec<Box<dyn Task>> {
 pub fn find(name: &str) -> Option<Box<dyn Task>> {
     all().into_iter().find(|t| t.name() == name)
 }
+
+/// A task by name, or an error that lists the known ones.
+pub fn lookup(name: &str) -> Result<Box<dyn Task>, String> {
+    find(name).ok_or_else(|| {
+        let known: Vec<&str> = all().iter().map(|t| t.name()).collect();
+        format!("unknown task '{name}'; the tasks are {}", known.join(", "))
+    })
+}
+
+/// A variation of `task` by index or name, or an error that lists them.
+pub fn find_variation(task: &dyn Task, variation: &str) -> Result<usize, String> {
+    let names: Vec<String> = (0..task.variations())
+        .map(|v| task.variation_name(v))
+        .collect();
+    if let Some(v) = names.iter().position(|n| n == variation) {
+        return Ok(v);
+    }
+    match variation.parse::<usize>() {
+        Ok(v) if v < names.len() => Ok(v),
+        _ => Err(format!(
+            "{} has no variation '{variation}'; its variations are {}",
+            task.name(),
+            names
+                .iter()
+                .enumerate()
+                .map(|(i, n)| if *n == i.to_string() {
+                    n.clone()
+                } else {
+                    format!("{i} ({n})")
+                })
+                .collect::<Vec<_>>()
+                .join(", ")
+        )),
+    }
+}

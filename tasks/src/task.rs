@@ -2,7 +2,7 @@
 //! success as conditions and scripts an expert; the engine does the rest.
 
 use nalgebra::Isometry3;
-use policy::ActionMode;
+use robots::ActionMode;
 use robots::random::{ChaCha8Rng, SeedableRng};
 
 use crate::conditions::Condition;
@@ -87,8 +87,9 @@ pub trait Task: Send + Sync {
     }
     /// Every instruction of a variation; the episode's is chosen by seed.
     fn instructions(&self, variation: usize) -> &'static [&'static str];
-    /// Builds the episode's scene, conditions and expert plan from its random stream.
-    fn build(&self, rng: &mut ChaCha8Rng, variation: usize) -> Episode;
+    /// Builds the episode's scene, conditions and expert plan from its random stream; an error
+    /// (a message) when this draw cannot be built, for [`episode`] to name the task and seed.
+    fn build(&self, rng: &mut ChaCha8Rng, variation: usize) -> Result<Episode, String>;
     /// Most actions an episode may take in `mode`: the paper's 15 keyframes in `ee_pose`.
     fn step_limit(&self, mode: ActionMode) -> usize {
         match mode {
@@ -99,6 +100,7 @@ pub trait Task: Send + Sync {
 }
 
 /// The episode of `task` for (variation, seed); the same arguments always give the same episode.
+/// An error names the task, the variation and the seed.
 pub fn episode(task: &dyn Task, variation: usize, seed: u64) -> Result<Episode, String> {
     if variation >= task.variations() {
         return Err(format!(
@@ -108,5 +110,10 @@ pub fn episode(task: &dyn Task, variation: usize, seed: u64) -> Result<Episode, 
         ));
     }
     let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    Ok(task.build(&mut rng, variation))
+    task.build(&mut rng, variation).map_err(|e| {
+        format!(
+            "{} variation {variation} seed {seed}: the scene cannot be built: {e}",
+            task.name()
+        )
+    })
 }

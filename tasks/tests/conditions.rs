@@ -378,7 +378,7 @@ fn real_world_layouts_vary_by_seed_stay_on_the_table_and_repeat() {
         .into_iter()
         .filter(|t| t.suite() == tasks::Suite::Real)
     {
-        assert_eq!(task.default_action_mode(), policy::ActionMode::EeDelta);
+        assert_eq!(task.default_action_mode(), robots::ActionMode::EeDelta);
         for variation in 0..task.variations() {
             let layout = |seed| {
                 let episode = tasks::episode(task.as_ref(), variation, seed).unwrap();

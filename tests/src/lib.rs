@@ -51,3 +51,23 @@ pub fn run_ok(args: &[&str]) -> String {
     );
     stdout(&output)
 }
+
+/// The value of an environment variable a check needs (`HARNESS_PYTHON`, `HARNESS_CHROMIUM`).
+/// Unset, the check is skipped and says so on the terminal (past the test harness's output
+/// capture, so that `cargo test` shows it); under CI (`CI` set) an unset one fails the test, so
+/// that nothing is skipped there.
+pub fn required_env(name: &str, check: &str) -> Option<String> {
+    if let Ok(value) = std::env::var(name) {
+        return Some(value);
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "{name} is not set under CI: .ci/run sets it for {check}"
+    );
+    use std::io::Write;
+    let _ = writeln!(
+        std::io::stderr(),
+        "SKIPPED {check}: {name} is not set (CI sets it)"
+    );
+    None
+}

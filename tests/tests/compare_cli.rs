@@ -220,7 +220,7 @@ fn the_committed_mind_baseline_is_of_the_shipped_checkpoint() {
     // Nightly refuses a baseline whose weights are not the shipped ones; this keeps the two in
     // step when the checkpoint is retrained.
     let shipped =
-        policy::mind::model::Mind::checkpoint_hash(&policy::mind::model::shipped_checkpoint())
+        mind::model::Mind::checkpoint_hash(&mind::model::shipped_checkpoint())
             .unwrap();
     assert_eq!(file["config"]["checkpoint_hash"], shipped.as_str());
     let episodes = file["episodes"].as_array().unwrap();
@@ -232,7 +232,7 @@ fn the_committed_mind_baseline_is_of_the_shipped_checkpoint() {
 
 #[test]
 fn nightly_refuses_a_mind_baseline_of_other_weights() {
-    use policy::mind::{config::MindConfig, model::Mind};
+    use mind::{config::MindConfig, model::Mind};
     let tmp = tempfile::tempdir().unwrap();
     let checkpoint = tmp.path().join("ckpt");
     let save = |seed| {

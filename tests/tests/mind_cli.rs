@@ -5,8 +5,8 @@
 use std::path::Path;
 
 use e2e::{harness, run_ok, stderr};
-use policy::mind::config::MindConfig;
-use policy::mind::model::Mind;
+use mind::config::MindConfig;
+use mind::model::Mind;
 use policy::ActionMode;
 use results::EpisodeRecord;
 
@@ -299,7 +299,7 @@ fn checkpoint_export_halves_the_weights_and_keeps_the_layout() {
 
 #[test]
 fn policy_mind_runs_the_shipped_checkpoint_by_default() {
-    let shipped = policy::mind::model::shipped_checkpoint();
+    let shipped = mind::model::shipped_checkpoint();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
     run_ok(&[&MIND[..], &["--out", out.to_str().unwrap()]].concat());

@@ -135,8 +135,8 @@ fn a_recorded_episode_reads_back_reproduces_and_replays() {
     );
 
     // The official Python reader (CI installs the `mcap` package and names its interpreter).
-    match std::env::var("HARNESS_PYTHON") {
-        Ok(python) => {
+    match e2e::required_env("HARNESS_PYTHON", "the Python mcap reader check") {
+        Some(python) => {
             let script = concat!(env!("CARGO_MANIFEST_DIR"), "/python/read_mcap.py");
             let out = std::process::Command::new(python)
                 .args([script, file.to_str().unwrap(), &steps.to_string(), "64"])
@@ -149,9 +149,7 @@ fn a_recorded_episode_reads_back_reproduces_and_replays() {
                 String::from_utf8_lossy(&out.stderr)
             );
         }
-        Err(_) => {
-            eprintln!("HARNESS_PYTHON not set: the Python mcap check is skipped (CI sets it)")
-        }
+        None => {}
     }
 }
 
@@ -231,8 +229,8 @@ fn videos_and_the_report_page_show_each_episode() {
 
     // Headless Chromium (CI installs Debian's package and names it): the page loads without
     // console errors and renders to a screenshot.
-    match std::env::var("HARNESS_CHROMIUM") {
-        Ok(chromium) => {
+    match e2e::required_env("HARNESS_CHROMIUM", "the report page check in Chromium") {
+        Some(chromium) => {
             let shot = tmp.path().join("report.png");
             let run = std::process::Command::new(chromium)
                 .args([
@@ -259,6 +257,6 @@ fn videos_and_the_report_page_show_each_episode() {
                 "no screenshot"
             );
         }
-        Err(_) => eprintln!("HARNESS_CHROMIUM not set: the browser check is skipped (CI sets it)"),
+        None => {}
     }
 }

@@ -266,10 +266,7 @@ fn remote_options_are_checked() {
 /// The example server on openpi-client's own codec and websockets, as a Python user runs it.
 #[test]
 fn the_python_example_server_drives_episodes() {
-    let Ok(python) = std::env::var("HARNESS_PYTHON") else {
-        eprintln!(
-            "HARNESS_PYTHON not set: the openpi-client interop check is skipped (CI sets it)"
-        );
+    let Some(python) = e2e::required_env("HARNESS_PYTHON", "the openpi-client interop check") else {
         return;
     };
     let port = free_port();
@@ -359,10 +356,7 @@ fn harness_serve_expert_drives_the_harness_client_to_success() {
 /// openpi-client's WebsocketClientPolicy against `harness serve --policy mind`.
 #[test]
 fn websocket_client_policy_gets_mind_chunks_from_harness_serve() {
-    let Ok(python) = std::env::var("HARNESS_PYTHON") else {
-        eprintln!(
-            "HARNESS_PYTHON not set: the openpi-client interop check is skipped (CI sets it)"
-        );
+    let Some(python) = e2e::required_env("HARNESS_PYTHON", "the openpi-client interop check") else {
         return;
     };
     let port = free_port();

@@ -427,3 +427,15 @@ fn a_config_file_sets_the_run_and_the_command_line_wins() {
     assert_eq!(run["config"]["seed"], 3);
     assert_eq!(run["config"]["cameras"], serde_json::json!([]));
 }
+
+/// An output that cannot be written is its own failure (exit 3, naming the path), not bad input.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_unwritable_out_is_an_io_failure_with_exit_3() {
+    // Nothing, root included, can create a folder under /proc.
+    let output = harness(&["--task", "close_box", "--out", "/proc/harness-no-such-dir/run"]);
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(3), "{err}");
+    assert!(err.contains("/proc/harness-no-such-dir/run"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+}

@@ -70,3 +70,24 @@ impl CameraView {
         )
     }
 }
+
+/// A scene camera of `world` at its current pose with intrinsics for `width` x `height` pixels.
+pub fn camera_view(
+    world: &crate::sim::World,
+    name: &str,
+    width: u32,
+    height: u32,
+) -> Option<CameraView> {
+    let spec = world.cameras.iter().find(|c| c.name == name)?;
+    let mount = match &spec.mount {
+        tasks::CameraMount::World => nalgebra::Isometry3::identity(),
+        tasks::CameraMount::RobotLink(link) => tasks::WorldView::link_pose(world, link)?,
+    };
+    Some(CameraView {
+        name: spec.name.clone(),
+        pose: mount * spec.pose,
+        intrinsics: Intrinsics::from_fov(width, height, spec.fov_y),
+        near: spec.near,
+        far: spec.far,
+    })
+}

@@ -5,15 +5,15 @@
 //!   install;
 //! - [`renderer`]: the renderer of a [`crate::sim::World`]; [`pipelines`]: its GPU state;
 //! - [`camera`]: intrinsics, extrinsics and projection;
-//! - [`mesh`]: shapes as triangles; [`image`]: PNG output.
+//! - [`mesh`]: shapes as triangles; PNG output is `results::png`.
 
 pub mod camera;
 pub mod gpu;
-pub mod image;
+
 pub mod mesh;
 pub mod pipelines;
 pub mod renderer;
 
-pub use camera::{CameraView, Intrinsics};
+pub use camera::{camera_view, CameraView, Intrinsics};
 pub use gpu::{Gpu, RenderError};
 pub use renderer::{CameraRequest, Frame, Outputs, RenderOptions, Renderer};

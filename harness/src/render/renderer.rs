@@ -193,8 +193,7 @@ impl Renderer {
                     request.name, request.width, request.height
                 )));
             }
-            let view = world
-                .camera_view(&request.name, request.width, request.height)
+            let view = super::camera_view(world, &request.name, request.width, request.height)
                 .ok_or_else(|| {
                     let known: Vec<&str> = world.cameras.iter().map(|c| c.name.as_str()).collect();
                     RenderError::Input(format!(

@@ -1,133 +1,98 @@
-//! The options of `harness run`: from the command line, from a TOML `--config` file (the command
-//! line wins), resolved into the [`RunConfig`] that `run.json` records and `--resume` and `merge`
+//! The typed configuration of an evaluation run: the raw options ([`super::args::RunArgs`])
+//! resolved once, every value checked, into the [`RunConfig`] that everything downstream takes
+//! (workers, nightly, serve, collect) and that `run.json` records and `--resume` and `merge`
 //! compare.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use clap::Args;
+use policy::remote::client::RemoteConfig;
 use policy::ActionMode;
 use serde::{Deserialize, Serialize};
 
+pub use super::args::RunArgs;
 use crate::failure::Failure;
 use crate::sim::GraspMode;
 
-/// Everything optional, so that a config file can fill what the command line leaves out.
-#[derive(Debug, Clone, Default, Args, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub struct RunArgs {
-    /// Task to evaluate (repeatable): a name from `harness list`, or `all`, `rlbench`, `real`.
-    #[arg(long = "task", value_name = "TASK")]
-    #[serde(default)]
-    pub tasks: Vec<String>,
-    /// The policy: expert (the default), random, zero, mind (the shipped tiny checkpoint, or
-    /// --checkpoint DIR, or --random-init), or remote (an openpi-protocol server at --policy-url).
-    #[arg(long)]
-    pub policy: Option<String>,
-    /// A policy checkpoint folder (MinD: config.json + model.safetensors, or one such folder per
-    /// action mode) [default for mind: the shipped tiny checkpoint, policy/checkpoints/mind-tiny].
-    #[arg(long, value_name = "DIR")]
-    pub checkpoint: Option<PathBuf>,
-    /// Run MinD with random weights (for timing and plumbing; it has learned nothing). Every
-    /// output of such a run says so.
-    #[arg(long, conflicts_with = "checkpoint")]
-    #[serde(default)]
-    pub random_init: bool,
-    /// The MinD preset --random-init builds: tiny (CPU-sized), small (MinD-S, DiT-S) or base
-    /// (MinD-B, DiT-B) [default: tiny].
-    #[arg(long, value_name = "PRESET")]
-    pub mind_config: Option<String>,
-    /// A causal intervention on MinD (the paper's Appendix F): lodiff-noise, mask-latent,
-    /// random-latent, freeze-lodiff or swap-instruction=TEXT.
-    #[arg(long, value_name = "WHAT")]
-    pub intervention: Option<String>,
-    /// The policy server of --policy remote: ws://HOST:PORT (openpi's websocket + msgpack-numpy
-    /// protocol).
-    #[arg(long, value_name = "URL")]
-    pub policy_url: Option<String>,
-    /// Actions of each remote response's chunk executed before the next request [default: 5].
-    #[arg(long, value_name = "N")]
-    pub replan_steps: Option<usize>,
-    /// Seconds to wait for the policy server to connect or answer [default: 30].
-    #[arg(long, value_name = "SECONDS")]
-    pub policy_timeout: Option<f64>,
-    /// The remote observation's key names, comma-separated NAME=KEY for image (the front camera),
-    /// wrist_image, state and prompt [default: image=observation/image,
-    /// wrist_image=observation/wrist_image, state=observation/state, prompt=prompt].
-    #[arg(long, value_name = "NAME=KEY,...")]
-    pub obs_keys: Option<String>,
-    /// Trials (seeded episodes) per task variation and run [default: 25].
-    #[arg(long)]
-    pub trials: Option<usize>,
-    /// Independent runs, each with its own seeds; the paper averages 3 [default: 1].
-    #[arg(long)]
-    pub runs: Option<usize>,
-    /// Base seed: every episode's seed derives from it, the task, variation, run and trial [default: 0].
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Only this variation (index or name) of every task [default: all of them].
-    #[arg(long)]
-    pub variation: Option<String>,
-    /// Episodes run in parallel, each worker with its own world and renderer [default: the cores].
-    #[arg(long)]
-    pub workers: Option<usize>,
-    /// Most actions per episode [default: the task's limit in the action mode].
-    #[arg(long)]
-    pub max_steps: Option<usize>,
-    /// joint_velocity, joint_position, joint_position_delta, ee_delta or ee_pose [default: the
-    /// task's own: ee_pose for RLBench, ee_delta for the real-world tasks].
-    #[arg(long)]
-    pub action_mode: Option<String>,
-    /// Cameras in each observation, comma-separated, or `none` [default: front,wrist].
-    #[arg(long)]
-    pub cameras: Option<String>,
-    /// Image width and height in pixels [default: 128].
-    #[arg(long)]
-    pub image_size: Option<u32>,
-    /// attach (RLBench's) or physical (friction only) [default: attach].
-    #[arg(long)]
-    pub grasp: Option<String>,
-    /// Keep acting after the first success until the step limit (RLBench stops there).
-    #[arg(long)]
-    #[serde(default)]
-    pub continue_after_success: bool,
-    /// Record episodes under DIR/episodes/, comma-separated: `mcap` (MCAP files for Foxglove),
-    /// `video` (animated GIFs of the cameras), `failures` (only episodes that did not succeed;
-    /// alone it means mcap of failures). Recording renders the cameras.
-    #[arg(long, value_name = "WHAT")]
-    pub record: Option<String>,
-    /// Where the results go [default: runs/<utc-time>-<tasks>-<policy>/].
-    #[arg(long, value_name = "DIR")]
-    pub out: Option<PathBuf>,
-    /// Finish an interrupted run in DIR with its own settings (only --workers may change).
-    #[arg(long, value_name = "DIR", conflicts_with = "out")]
-    #[serde(skip)]
-    pub resume: Option<PathBuf>,
-    /// Run only slice i of N of all episodes (i in 0..N), for job arrays; `harness merge` joins them.
-    #[arg(long, value_name = "i/N")]
-    pub shard: Option<String>,
-    /// A TOML file with any of these options (keys as the long names with `_`: trials = 25,
-    /// tasks = ["close_box"], ...); the command line wins.
-    #[arg(long, value_name = "FILE")]
-    #[serde(skip)]
-    pub config: Option<PathBuf>,
+/// The policy of a run, resolved and checked.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PolicySpec {
+    /// The scripted expert (privileged: it reads the task's plan).
+    Expert,
+    /// Uniformly random actions within each mode's bounds, from the episode's seed.
+    Random,
+    /// All-zero actions (the gripper closed).
+    Zero,
+    Mind(MindSpec),
+    /// A policy server speaking openpi's protocol.
+    Remote(RemoteConfig),
 }
 
-/// What makes two runs the same experiment: `--resume` and `merge` require these to be equal.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunConfig {
-    pub tasks: Vec<String>,
-    pub policy: String,
+/// Which MinD weights a run acts with.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MindSpec {
+    /// `None`: the shipped checkpoint (results record no path, only its hash).
     pub checkpoint: Option<PathBuf>,
+    /// The checkpoint's hash (empty for random weights drawn from the seed).
     pub checkpoint_hash: String,
-    /// MinD with random weights: the preset it was built from.
-    #[serde(default)]
+    /// Random weights: the preset they were built from (drawn from the run's base seed when
+    /// there is no checkpoint; a saved checkpoint of random weights says so too).
     pub random_init: Option<String>,
-    /// MinD's intervention, as given to --intervention.
-    #[serde(default)]
+    /// The causal intervention, as given to `--intervention` (checked when resolved).
     pub intervention: Option<String>,
-    /// The policy server of `--policy remote`.
-    #[serde(default)]
-    pub remote: Option<policy::remote::client::RemoteConfig>,
+}
+
+impl PolicySpec {
+    /// The `--policy` value.
+    pub fn name(&self) -> &'static str {
+        match self {
+            PolicySpec::Expert => "expert",
+            PolicySpec::Random => "random",
+            PolicySpec::Zero => "zero",
+            PolicySpec::Mind(_) => "mind",
+            PolicySpec::Remote(_) => "remote",
+        }
+    }
+
+    /// The policy as results name it: MinD's preset or checkpoint, random weights and the
+    /// intervention say so.
+    pub fn label(&self) -> String {
+        let PolicySpec::Mind(mind) = self else {
+            return self.name().to_string();
+        };
+        let mut label = match &mind.random_init {
+            Some(preset) => format!("mind-{preset} (random init)"),
+            None if mind.checkpoint.is_none() => "mind-tiny (shipped)".to_string(),
+            None => "mind".to_string(),
+        };
+        if let Some(intervention) = &mind.intervention {
+            label.push_str(&format!(" [{intervention}]"));
+        }
+        label
+    }
+
+    /// The weights' hash that results record (empty for policies without weights).
+    pub fn checkpoint_hash(&self) -> &str {
+        match self {
+            PolicySpec::Mind(mind) => &mind.checkpoint_hash,
+            _ => "",
+        }
+    }
+
+    /// Whether the policy reads camera images (without building it).
+    pub fn uses_images(&self) -> bool {
+        matches!(self, PolicySpec::Mind(_) | PolicySpec::Remote(_))
+    }
+}
+
+/// What makes two runs the same experiment: `--resume` and `merge` require these to be equal,
+/// and `harness nightly` re-runs a baseline from it. `run.json` and baselines store it in the
+/// flat form of [`RunConfigFile`].
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RunConfigFile", into = "RunConfigFile")]
+pub struct RunConfig {
+    /// Task names, each checked.
+    pub tasks: Vec<String>,
+    pub policy: PolicySpec,
     pub trials: usize,
     pub runs: usize,
     pub seed: u64,
@@ -141,8 +106,107 @@ pub struct RunConfig {
     pub grasp: GraspMode,
     pub continue_after_success: bool,
     /// What is recorded of each episode.
+    pub record: Option<Record>,
+}
+
+/// [`RunConfig`] as `run.json` and committed baselines store it (the layout since the first
+/// run folders, so that old folders resume and baselines re-run).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunConfigFile {
+    pub tasks: Vec<String>,
+    pub policy: String,
+    pub checkpoint: Option<PathBuf>,
+    pub checkpoint_hash: String,
+    #[serde(default)]
+    pub random_init: Option<String>,
+    #[serde(default)]
+    pub intervention: Option<String>,
+    #[serde(default)]
+    pub remote: Option<RemoteConfig>,
+    pub trials: usize,
+    pub runs: usize,
+    pub seed: u64,
+    pub variation: Option<String>,
+    pub max_steps: Option<usize>,
+    pub action_mode: Option<ActionMode>,
+    pub cameras: Vec<String>,
+    pub image_size: u32,
+    pub grasp: GraspMode,
+    pub continue_after_success: bool,
     #[serde(default)]
     pub record: Option<Record>,
+}
+
+impl From<RunConfig> for RunConfigFile {
+    fn from(c: RunConfig) -> RunConfigFile {
+        let policy = c.policy.name().to_string();
+        let (mind, remote) = match c.policy {
+            PolicySpec::Mind(mind) => (Some(mind), None),
+            PolicySpec::Remote(remote) => (None, Some(remote)),
+            _ => (None, None),
+        };
+        RunConfigFile {
+            tasks: c.tasks,
+            policy,
+            checkpoint: mind.as_ref().and_then(|m| m.checkpoint.clone()),
+            checkpoint_hash: mind
+                .as_ref()
+                .map(|m| m.checkpoint_hash.clone())
+                .unwrap_or_default(),
+            random_init: mind.as_ref().and_then(|m| m.random_init.clone()),
+            intervention: mind.and_then(|m| m.intervention),
+            remote,
+            trials: c.trials,
+            runs: c.runs,
+            seed: c.seed,
+            variation: c.variation,
+            max_steps: c.max_steps,
+            action_mode: c.action_mode,
+            cameras: c.cameras,
+            image_size: c.image_size,
+            grasp: c.grasp,
+            continue_after_success: c.continue_after_success,
+            record: c.record,
+        }
+    }
+}
+
+impl TryFrom<RunConfigFile> for RunConfig {
+    type Error = String;
+
+    fn try_from(f: RunConfigFile) -> Result<RunConfig, String> {
+        let policy = match f.policy.as_str() {
+            "expert" => PolicySpec::Expert,
+            "random" => PolicySpec::Random,
+            "zero" => PolicySpec::Zero,
+            "mind" => PolicySpec::Mind(MindSpec {
+                checkpoint: f.checkpoint,
+                checkpoint_hash: f.checkpoint_hash,
+                random_init: f.random_init,
+                intervention: f.intervention,
+            }),
+            "remote" => PolicySpec::Remote(
+                f.remote
+                    .ok_or("policy \"remote\" without its server settings (\"remote\")")?,
+            ),
+            other => return Err(format!("unknown policy {other:?}")),
+        };
+        Ok(RunConfig {
+            tasks: f.tasks,
+            policy,
+            trials: f.trials,
+            runs: f.runs,
+            seed: f.seed,
+            variation: f.variation,
+            max_steps: f.max_steps,
+            action_mode: f.action_mode,
+            cameras: f.cameras,
+            image_size: f.image_size,
+            grasp: f.grasp,
+            continue_after_success: f.continue_after_success,
+            record: f.record,
+        })
+    }
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -179,91 +243,6 @@ impl Shard {
     }
 }
 
-impl RunArgs {
-    /// The command line over the config file's values.
-    pub fn with_file(self) -> Result<RunArgs, Failure> {
-        let Some(path) = self.config.clone() else {
-            return Ok(self);
-        };
-        let file = read_file(&path)?;
-        Ok(RunArgs {
-            tasks: if self.tasks.is_empty() {
-                file.tasks
-            } else {
-                self.tasks
-            },
-            policy: self.policy.or(file.policy),
-            checkpoint: self.checkpoint.or(file.checkpoint),
-            random_init: self.random_init || file.random_init,
-            mind_config: self.mind_config.or(file.mind_config),
-            intervention: self.intervention.or(file.intervention),
-            policy_url: self.policy_url.or(file.policy_url),
-            replan_steps: self.replan_steps.or(file.replan_steps),
-            policy_timeout: self.policy_timeout.or(file.policy_timeout),
-            obs_keys: self.obs_keys.or(file.obs_keys),
-            trials: self.trials.or(file.trials),
-            runs: self.runs.or(file.runs),
-            seed: self.seed.or(file.seed),
-            variation: self.variation.or(file.variation),
-            workers: self.workers.or(file.workers),
-            max_steps: self.max_steps.or(file.max_steps),
-            action_mode: self.action_mode.or(file.action_mode),
-            cameras: self.cameras.or(file.cameras),
-            image_size: self.image_size.or(file.image_size),
-            grasp: self.grasp.or(file.grasp),
-            continue_after_success: self.continue_after_success || file.continue_after_success,
-            record: self.record.or(file.record),
-            out: self.out.or(file.out),
-            resume: self.resume,
-            shard: self.shard.or(file.shard),
-            config: Some(path),
-        })
-    }
-
-    /// Whether any option that defines the experiment was given (not allowed with --resume).
-    pub fn defines_experiment(&self) -> bool {
-        !self.tasks.is_empty()
-            || self.policy.is_some()
-            || self.checkpoint.is_some()
-            || self.random_init
-            || self.mind_config.is_some()
-            || self.intervention.is_some()
-            || self.policy_url.is_some()
-            || self.replan_steps.is_some()
-            || self.policy_timeout.is_some()
-            || self.obs_keys.is_some()
-            || self.trials.is_some()
-            || self.runs.is_some()
-            || self.seed.is_some()
-            || self.variation.is_some()
-            || self.max_steps.is_some()
-            || self.action_mode.is_some()
-            || self.cameras.is_some()
-            || self.image_size.is_some()
-            || self.grasp.is_some()
-            || self.continue_after_success
-            || self.record.is_some()
-            || self.shard.is_some()
-            || self.config.is_some()
-    }
-}
-
-fn read_file(path: &Path) -> Result<RunArgs, Failure> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        Failure::Input(format!(
-            "cannot read the config file {}: {e}",
-            path.display()
-        ))
-    })?;
-    toml::from_str(&text).map_err(|e| {
-        Failure::Input(format!(
-            "the config file {} is not a valid run config: {}",
-            path.display(),
-            e.to_string().trim_end()
-        ))
-    })
-}
-
 /// `--task` values expanded: `all`, `rlbench` and `real` name suites; names are checked.
 pub fn expand_tasks(names: &[String]) -> Result<Vec<String>, Failure> {
     if names.is_empty() {
@@ -281,7 +260,7 @@ pub fn expand_tasks(names: &[String]) -> Result<Vec<String>, Failure> {
                 .filter(|t| t.suite().name() == name)
                 .map(|t| t.name().to_string())
                 .collect(),
-            _ => vec![crate::list_cmd::find_task(name)?.name().to_string()],
+            _ => vec![tasks::lookup(name).map_err(crate::failure::Failure::Input)?.name().to_string()],
         };
         for t in selected {
             if !out.contains(&t) {
@@ -314,21 +293,13 @@ pub fn parse_cameras(list: &str) -> Vec<String> {
 }
 
 pub fn parse_grasp(name: &str) -> Result<GraspMode, Failure> {
-    match name {
-        "attach" => Ok(GraspMode::Attach),
-        "physical" => Ok(GraspMode::Physical),
-        _ => Err(Failure::Input(format!(
-            "unknown grasp mode '{name}'; use attach or physical"
-        ))),
-    }
+    GraspMode::parse(name).map_err(Failure::Input)
 }
 
 /// Resolves the experiment's settings (defaults filled, every value checked).
 pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     let tasks = expand_tasks(&args.tasks)?;
-    let policy = args.policy.clone().unwrap_or_else(|| "expert".to_string());
-    let mind = resolve_mind(args, &policy)?;
-    let remote = resolve_remote(args, &policy)?;
+    let policy = resolve_policy(args)?;
     let positive = |value: Option<usize>, default: usize, what: &str| match value {
         Some(0) => Err(Failure::Input(format!("--{what} must be at least 1"))),
         Some(v) => Ok(v),
@@ -383,9 +354,9 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         tracing::warn!("--record with --cameras none: the recordings hold no images");
     }
     for name in &tasks {
-        let task = crate::list_cmd::find_task(name)?;
+        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
         if let Some(v) = &args.variation {
-            crate::list_cmd::find_variation(task.as_ref(), v)?;
+            crate::cli::list::find_variation(task.as_ref(), v)?;
         }
         let episode = tasks::episode(task.as_ref(), 0, 0).map_err(Failure::Input)?;
         for camera in &cameras {
@@ -406,11 +377,6 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     Ok(RunConfig {
         tasks,
         policy,
-        checkpoint: mind.checkpoint,
-        checkpoint_hash: mind.checkpoint_hash,
-        random_init: mind.random_init,
-        intervention: mind.intervention,
-        remote,
         trials,
         runs,
         seed: args.seed.unwrap_or(0),
@@ -425,44 +391,56 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     })
 }
 
-struct MindSettings {
-    checkpoint: Option<PathBuf>,
-    checkpoint_hash: String,
-    random_init: Option<String>,
-    intervention: Option<String>,
+/// The `--policy` values.
+pub const POLICIES: [&str; 5] = ["mind", "remote", "expert", "random", "zero"];
+
+/// The policy and the options only it takes (each refused with another policy).
+fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
+    let name = args.policy.as_deref().unwrap_or("expert");
+    if !POLICIES.contains(&name) {
+        return Err(Failure::Input(format!(
+            "unknown policy '{name}'; the policies are {}",
+            POLICIES.join(", ")
+        )));
+    }
+    let only_mind = [
+        (args.checkpoint.is_some(), "--checkpoint"),
+        (args.random_init, "--random-init"),
+        (args.mind_config.is_some(), "--mind-config"),
+        (args.intervention.is_some(), "--intervention"),
+    ];
+    let only_remote = [
+        (args.policy_url.is_some(), "--policy-url"),
+        (args.replan_steps.is_some(), "--replan-steps"),
+        (args.policy_timeout.is_some(), "--policy-timeout"),
+        (args.obs_keys.is_some(), "--obs-keys"),
+    ];
+    let refuse = |flags: &[(bool, &str)]| match flags.iter().find(|(given, _)| *given) {
+        Some((_, flag)) => Err(Failure::Input(format!(
+            "{flag}: only --policy {} takes it, not {name}",
+            if flags[0].1 == "--checkpoint" { "mind" } else { "remote" }
+        ))),
+        None => Ok(()),
+    };
+    if name != "mind" {
+        refuse(&only_mind)?;
+    }
+    if name != "remote" {
+        refuse(&only_remote)?;
+    }
+    match name {
+        "expert" => Ok(PolicySpec::Expert),
+        "random" => Ok(PolicySpec::Random),
+        "zero" => Ok(PolicySpec::Zero),
+        "mind" => resolve_mind(args).map(PolicySpec::Mind),
+        _ => resolve_remote(args).map(PolicySpec::Remote),
+    }
 }
 
 /// Checks the policy and the options that only MinD takes; loads a MinD checkpoint once to
 /// refuse a broken one before any episode runs.
-fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
-    use policy::mind::{config::PRESETS, model::Mind, policy::Intervention};
-    match policy {
-        p if policy::BUILT_IN.contains(&p) || p == "mind" || p == "remote" => {}
-        other => {
-            return Err(Failure::Input(format!(
-                "unknown policy '{other}'; the policies are mind, remote, expert, random, zero"
-            )))
-        }
-    }
-    if policy != "mind" {
-        let only_mind = [
-            (args.checkpoint.is_some(), "--checkpoint"),
-            (args.random_init, "--random-init"),
-            (args.mind_config.is_some(), "--mind-config"),
-            (args.intervention.is_some(), "--intervention"),
-        ];
-        if let Some((_, flag)) = only_mind.iter().find(|(given, _)| *given) {
-            return Err(Failure::Input(format!(
-                "{flag}: only --policy mind takes it, not {policy}"
-            )));
-        }
-        return Ok(MindSettings {
-            checkpoint: None,
-            checkpoint_hash: String::new(),
-            random_init: None,
-            intervention: None,
-        });
-    }
+fn resolve_mind(args: &RunArgs) -> Result<MindSpec, Failure> {
+    use mind::{config::PRESETS, model::Mind, policy::Intervention};
     let intervention = match &args.intervention {
         Some(text) => {
             Intervention::parse(text)
@@ -484,7 +462,7 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
                 Mind::load_all(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
             let hash = Mind::checkpoint_hash(dir)
                 .map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?;
-            Ok(MindSettings {
+            Ok(MindSpec {
                 checkpoint: Some(dir.clone()),
                 checkpoint_hash: hash,
                 // Random weights saved as a checkpoint are still random, and results say so.
@@ -510,7 +488,7 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
                 "--random-init: MinD runs with random weights (preset {preset}); its results \
                  measure speed and plumbing, not a trained policy"
             );
-            Ok(MindSettings {
+            Ok(MindSpec {
                 checkpoint: None,
                 checkpoint_hash: String::new(),
                 random_init: Some(preset),
@@ -527,7 +505,7 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
                         .into(),
                 ));
             }
-            let dir = policy::mind::model::shipped_checkpoint();
+            let dir = mind::model::shipped_checkpoint();
             let hash = Mind::checkpoint_hash(&dir).map_err(|e| {
                 Failure::Input(format!(
                     "--policy mind without --checkpoint runs the shipped checkpoint, which is not \
@@ -537,7 +515,7 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
             })?;
             Mind::load_all(&dir)
                 .map_err(|e| Failure::Input(format!("the shipped MinD checkpoint: {e}")))?;
-            Ok(MindSettings {
+            Ok(MindSpec {
                 checkpoint: None,
                 checkpoint_hash: hash,
                 random_init: None,
@@ -547,45 +525,9 @@ fn resolve_mind(args: &RunArgs, policy: &str) -> Result<MindSettings, Failure> {
     }
 }
 
-impl RunConfig {
-    /// The policy as results name it: MinD's preset or checkpoint, random weights and the
-    /// intervention say so.
-    pub fn policy_label(&self) -> String {
-        if self.policy != "mind" {
-            return self.policy.clone();
-        }
-        let mut label = match &self.random_init {
-            Some(preset) => format!("mind-{preset} (random init)"),
-            None if self.checkpoint.is_none() => "mind-tiny (shipped)".to_string(),
-            None => "mind".to_string(),
-        };
-        if let Some(intervention) = &self.intervention {
-            label.push_str(&format!(" [{intervention}]"));
-        }
-        label
-    }
-}
-
 /// The server settings of `--policy remote`; the options are refused with any other policy.
-fn resolve_remote(
-    args: &RunArgs,
-    policy: &str,
-) -> Result<Option<policy::remote::client::RemoteConfig>, Failure> {
-    use policy::remote::client::{check_url, RemoteConfig, RemoteKeys};
-    if policy != "remote" {
-        let only_remote = [
-            (args.policy_url.is_some(), "--policy-url"),
-            (args.replan_steps.is_some(), "--replan-steps"),
-            (args.policy_timeout.is_some(), "--policy-timeout"),
-            (args.obs_keys.is_some(), "--obs-keys"),
-        ];
-        if let Some((_, flag)) = only_remote.iter().find(|(given, _)| *given) {
-            return Err(Failure::Input(format!(
-                "{flag}: only --policy remote takes it, not {policy}"
-            )));
-        }
-        return Ok(None);
-    }
+fn resolve_remote(args: &RunArgs) -> Result<RemoteConfig, Failure> {
+    use policy::remote::client::{check_url, RemoteKeys};
     let url = args.policy_url.clone().ok_or_else(|| {
         Failure::Input("--policy remote needs --policy-url ws://HOST:PORT".into())
     })?;
@@ -621,11 +563,152 @@ fn resolve_remote(
             *slot = key.to_string();
         }
     }
-    Ok(Some(RemoteConfig {
+    Ok(RemoteConfig {
         url,
         replan_steps,
         timeout_s,
         connect_attempts: 3,
         keys,
-    }))
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn args(tasks: &[&str]) -> RunArgs {
+        RunArgs {
+            tasks: tasks.iter().map(|t| t.to_string()).collect(),
+            ..RunArgs::default()
+        }
+    }
+
+    #[test]
+    fn defaults_are_filled_and_values_checked() {
+        let config = resolve(&args(&["close_box"])).unwrap();
+        assert_eq!(config.policy, PolicySpec::Expert);
+        assert_eq!((config.trials, config.runs, config.seed), (25, 1, 0));
+        assert_eq!(config.cameras, ["front", "wrist"]);
+        assert_eq!(config.grasp, GraspMode::Attach);
+        let all = resolve(&args(&["real", "close_box"])).unwrap();
+        assert_eq!(
+            all.tasks,
+            ["pick_and_place", "unplug_charger", "wipe_whiteboard", "close_box"]
+        );
+        let bad = |a: RunArgs, says: &str| {
+            let message = resolve(&a).unwrap_err().to_string();
+            assert!(message.contains(says), "{message}");
+        };
+        bad(args(&["close_bx"]), "unknown task 'close_bx'");
+        bad(
+            RunArgs {
+                policy: Some("mindd".into()),
+                checkpoint: Some("x".into()),
+                ..args(&["close_box"])
+            },
+            "unknown policy 'mindd'",
+        );
+        bad(
+            RunArgs {
+                checkpoint: Some("x".into()),
+                ..args(&["close_box"])
+            },
+            "--checkpoint: only --policy mind takes it, not expert",
+        );
+        bad(
+            RunArgs {
+                replan_steps: Some(3),
+                ..args(&["close_box"])
+            },
+            "--replan-steps: only --policy remote takes it, not expert",
+        );
+        bad(
+            RunArgs {
+                policy: Some("remote".into()),
+                ..args(&["close_box"])
+            },
+            "--policy remote needs --policy-url",
+        );
+        bad(
+            RunArgs {
+                trials: Some(0),
+                ..args(&["close_box"])
+            },
+            "--trials must be at least 1",
+        );
+        bad(
+            RunArgs {
+                grasp: Some("glue".into()),
+                ..args(&["close_box"])
+            },
+            "unknown grasp mode 'glue'",
+        );
+        bad(
+            RunArgs {
+                cameras: Some("front,belly".into()),
+                ..args(&["close_box"])
+            },
+            "close_box has no camera 'belly'",
+        );
+    }
+
+    #[test]
+    fn the_config_file_fills_what_the_command_line_leaves_out() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("run.toml");
+        std::fs::write(
+            &path,
+            "tasks = [\"close_box\"]\ntrials = 7\nseed = 3\ncontinue_after_success = true\n",
+        )
+        .unwrap();
+        let merged = RunArgs {
+            trials: Some(2),
+            config: Some(path.clone()),
+            ..RunArgs::default()
+        }
+        .with_file()
+        .unwrap();
+        assert_eq!(merged.tasks, ["close_box"]);
+        assert_eq!(merged.trials, Some(2), "the command line wins");
+        assert_eq!(merged.seed, Some(3));
+        assert!(merged.continue_after_success);
+        assert!(merged.defines_experiment());
+        assert!(!RunArgs {
+            workers: Some(4),
+            ..RunArgs::default()
+        }
+        .defines_experiment());
+        std::fs::write(&path, "trails = 7\n").unwrap();
+        let error = RunArgs {
+            config: Some(path),
+            ..RunArgs::default()
+        }
+        .with_file()
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("trails"), "{error}");
+    }
+
+    /// `run.json` and the committed baselines keep their layout: a stored configuration reads
+    /// into the typed one and writes back byte for byte.
+    #[test]
+    fn stored_configurations_round_trip() {
+        for file in ["expert.json", "mind-tiny.json"] {
+            let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/baselines/");
+            let text = std::fs::read_to_string(format!("{path}{file}")).unwrap();
+            let baseline: serde_json::Value = serde_json::from_str(&text).unwrap();
+            let stored = baseline["config"].clone();
+            let typed: RunConfig = serde_json::from_value(stored.clone()).unwrap();
+            assert_eq!(serde_json::to_value(&typed).unwrap(), stored, "{file}");
+        }
+        let unknown = serde_json::from_value::<RunConfig>(serde_json::json!({
+            "tasks": ["close_box"], "policy": "robot", "checkpoint": null, "checkpoint_hash": "",
+            "trials": 1, "runs": 1, "seed": 0, "variation": null, "max_steps": null,
+            "action_mode": null, "cameras": [], "image_size": 128, "grasp": "attach",
+            "continue_after_success": false
+        }))
+        .unwrap_err()
+        .to_string();
+        assert!(unknown.contains("unknown policy \"robot\""), "{unknown}");
+    }
 }

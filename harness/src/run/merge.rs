@@ -1,39 +1,34 @@
-//! `harness merge DIR... --out DIR`: joins the shards (or resumed parts) of one run into one run
+//! Merging (`harness merge DIR... --out DIR`): joins the shards (or resumed parts) of one run into one run
 //! folder, after checking that they belong together: the same settings, no episode twice with
 //! different outcomes, every planned episode present (unless `--allow-incomplete`).
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
-use clap::Args;
 use results::{EpisodeKey, EpisodeRecord};
 
 use super::output;
 use crate::failure::Failure;
 
-#[derive(Debug, Args)]
-pub struct MergeArgs {
-    /// Run folders to merge (shards or parts of one run).
-    #[arg(required = true, num_args = 1..)]
-    pub dirs: Vec<PathBuf>,
-    /// The merged run's folder (new).
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Merge even when some planned episodes are in none of the folders.
-    #[arg(long)]
-    pub allow_incomplete: bool,
+/// What a merge produced.
+pub struct Merged {
+    pub summary: results::Summary,
+    pub episodes: usize,
+    /// Planned episodes in none of the folders (only with `allow_incomplete`).
+    pub missing: usize,
 }
 
-pub fn merge(args: MergeArgs) -> Result<(), Failure> {
+/// Merges the run folders `dirs` into the new folder `out`.
+pub fn merge(dirs: &[PathBuf], out: &Path, allow_incomplete: bool) -> Result<Merged, Failure> {
     let mut first: Option<output::RunFile> = None;
     let mut by_key: HashMap<EpisodeKey, EpisodeRecord> = HashMap::new();
-    for dir in &args.dirs {
+    for dir in dirs {
         let file = output::load(dir)?;
         if let Some(f) = &first {
             if f.config != file.config {
                 return Err(Failure::Input(format!(
                     "{} and {} are different runs: their settings differ ({})",
-                    args.dirs[0].display(),
+                    dirs[0].display(),
                     dir.display(),
                     differences(&f.config, &file.config)
                 )));
@@ -63,38 +58,30 @@ pub fn merge(args: MergeArgs) -> Result<(), Failure> {
         .iter()
         .filter(|p| !by_key.contains_key(&p.key))
         .count();
-    if missing > 0 && !args.allow_incomplete {
+    if missing > 0 && !allow_incomplete {
         return Err(Failure::Input(format!(
             "{missing} of {} planned episodes are in none of the folders (a shard missing or \
              unfinished? finish it with --resume); --allow-incomplete merges anyway",
             planned.len()
         )));
     }
-    output::create(&args.out)?;
+    output::create(out)?;
     let records = super::in_plan_order(by_key.into_values().collect(), &planned);
-    results::episodes_csv::write_all(&args.out.join("episodes.csv"), &records)
+    results::episodes_csv::write_all(&out.join("episodes.csv"), &records)
         .map_err(crate::failure::input)?;
     let merged = output::RunFile {
         shard: None,
-        merged_from: args.dirs.clone(),
+        merged_from: dirs.to_vec(),
         machine: output::machine(),
         ..first
     };
-    output::write_json(&args.out.join("run.json"), &merged)?;
-    let summary = super::write_summary(&args.out, &records)?;
-    println!("{}", summary.to_table());
-    println!(
-        "merged {} episodes from {} folders into {}{}",
-        records.len(),
-        args.dirs.len(),
-        args.out.display(),
-        if missing > 0 {
-            format!(" ({missing} planned episodes missing)")
-        } else {
-            String::new()
-        }
-    );
-    Ok(())
+    output::write_json(&out.join("run.json"), &merged)?;
+    let summary = super::write_summary(out, &records)?;
+    Ok(Merged {
+        summary,
+        episodes: records.len(),
+        missing,
+    })
 }
 
 /// The settings two runs disagree on, for the error message.

@@ -1,13 +1,16 @@
-//! `harness run` (the default subcommand): a policy over seeded episodes of tasks, with workers,
-//! results written as they finish, `--resume`, `--shard` and `harness merge`.
+//! Evaluation runs: a policy over seeded episodes of tasks, with workers, results written as they
+//! finish, resuming, shards and merging. [`execute`] runs an [`Evaluation`]; `harness run` and
+//! `harness nightly` are its clients.
 //!
-//! - [`config`]: the options, the TOML file, the resolved [`config::RunConfig`];
+//! - [`args`]: the raw options and the TOML file; [`config`]: the typed [`config::RunConfig`]
+//!   they resolve into;
 //! - [`plan`]: the episodes and their seeds;
 //! - [`output`]: the run folder and `run.json`;
 //! - [`policies`]: the policy instances workers act with (MinD built from its settings);
 //! - [`workers`]: episodes in parallel, each worker with its own world, renderer and policy;
 //! - [`merge`]: `harness merge`.
 
+pub mod args;
 pub mod config;
 pub mod merge;
 pub mod output;
@@ -21,46 +24,68 @@ use std::path::{Path, PathBuf};
 use results::{EpisodeKey, EpisodeRecord, Summary};
 
 use crate::failure::Failure;
-use config::{RunArgs, RunConfig, Shard};
+use config::{RunConfig, Shard};
 use plan::PlannedEpisode;
 
-pub use config::RunArgs as Args;
+/// An evaluation ready to run: the experiment, the slice of it, where it goes, what is done.
+#[derive(Debug, Clone)]
+pub struct Evaluation {
+    pub config: RunConfig,
+    pub shard: Option<Shard>,
+    /// The run folder (created, empty or resumed).
+    pub out: PathBuf,
+    pub workers: usize,
+    /// Episodes already finished there (`--resume`).
+    pub done: Vec<EpisodeRecord>,
+    pub started_utc: String,
+}
 
-/// Runs (or resumes) an evaluation and prints its table.
-pub fn evaluate(args: RunArgs) -> Result<(), Failure> {
-    let workers = match args.workers {
-        Some(0) => return Err(Failure::Input("--workers must be at least 1".into())),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
-    let (config, shard, out, done, started) = match &args.resume {
-        Some(dir) => {
-            if args.defines_experiment() {
-                return Err(Failure::Input(format!(
-                    "--resume {} continues that run with its own settings (its run.json); only \
-                     --workers may be given with it",
-                    dir.display()
-                )));
-            }
-            let file = output::load(dir)?;
-            let done = read_finished(dir)?;
-            (file.config, file.shard, dir.clone(), done, file.started_utc)
-        }
-        None => {
-            let args = args.clone().with_file()?;
-            let config = config::resolve(&args)?;
-            let shard = args.shard.as_deref().map(Shard::parse).transpose()?;
-            let out = args
-                .out
-                .clone()
-                .unwrap_or_else(|| output::default_out(&config, &args.tasks));
-            output::create(&out)?;
-            (config, shard, out, Vec::new(), output::utc_now().1)
-        }
-    };
-    let planned = plan::plan(&config, shard)?;
+impl Evaluation {
+    /// A new run of `config` in the fresh folder `out` (created here).
+    pub fn new(config: RunConfig, out: PathBuf, workers: usize) -> Result<Evaluation, Failure> {
+        output::create(&out)?;
+        Ok(Evaluation {
+            config,
+            shard: None,
+            out,
+            workers,
+            done: Vec::new(),
+            started_utc: output::utc_now().1,
+        })
+    }
+
+    /// The interrupted run in `dir`, with its own settings.
+    pub fn resume(dir: &Path, workers: usize) -> Result<Evaluation, Failure> {
+        let file = output::load(dir)?;
+        Ok(Evaluation {
+            done: read_finished(dir)?,
+            config: file.config,
+            shard: file.shard,
+            out: dir.to_path_buf(),
+            workers,
+            started_utc: file.started_utc,
+        })
+    }
+}
+
+/// What a finished evaluation produced (all of it is already in its folder).
+#[derive(Debug, Clone)]
+pub struct Outcome {
+    /// Every episode of the run (the earlier ones included), in plan order.
+    pub records: Vec<EpisodeRecord>,
+    pub summary: Summary,
+    /// Episodes run now, and the wall seconds they took.
+    pub ran: usize,
+    pub wall_seconds: f64,
+}
+
+/// Runs (or finishes) an evaluation: every planned episode is run and written as it finishes,
+/// then the summary. A planned episode left without a record is an error, never silence.
+pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
+    let (config, out) = (&eval.config, &eval.out);
+    let planned = plan::plan(config, eval.shard)?;
     let planned_keys: HashSet<&EpisodeKey> = planned.iter().map(|p| &p.key).collect();
-    if let Some(stray) = done.iter().find(|r| !planned_keys.contains(&r.key())) {
+    if let Some(stray) = eval.done.iter().find(|r| !planned_keys.contains(&r.key())) {
         return Err(Failure::Input(format!(
             "{}: episodes.csv holds {} run {} trial {}, which this run's settings do not plan; \
              the folder was changed by hand or belongs to another run",
@@ -70,20 +95,21 @@ pub fn evaluate(args: RunArgs) -> Result<(), Failure> {
             stray.trial
         )));
     }
-    let finished: HashSet<EpisodeKey> = done.iter().map(|r| r.key()).collect();
+    let finished: HashSet<EpisodeKey> = eval.done.iter().map(|r| r.key()).collect();
     let todo: Vec<PlannedEpisode> = planned
         .iter()
         .filter(|p| !finished.contains(&p.key))
         .cloned()
         .collect();
-    workers::preflight(&config, &planned)?;
-    let adapter = workers::probe_renderer(&config)?;
+    let reads_images = workers::preflight(config, &planned)?;
+    let rendering = workers::renders(config, reads_images);
+    let adapter = workers::probe_renderer(rendering)?;
     let run_file = output::RunFile {
         format: output::FORMAT.to_string(),
         config: config.clone(),
-        shard,
-        workers,
-        started_utc: started,
+        shard: eval.shard,
+        workers: eval.workers,
+        started_utc: eval.started_utc.clone(),
         versions: output::versions(),
         git_commit: output::git_commit(),
         adapter,
@@ -91,31 +117,39 @@ pub fn evaluate(args: RunArgs) -> Result<(), Failure> {
         merged_from: Vec::new(),
     };
     output::write_json(&out.join("run.json"), &run_file)?;
-    if !done.is_empty() {
-        eprintln!(
-            "resuming {}: {} of {} episodes already finished, {} to run",
-            out.display(),
-            done.len(),
-            planned.len(),
-            todo.len()
-        );
-    }
     let began = std::time::Instant::now();
-    let fresh = workers::run_all(&config, &todo, workers, &out, &done)?;
-    let wall = began.elapsed().as_secs_f64();
-    let mut records = done;
+    let fresh = workers::run_all(config, rendering, &todo, eval.workers, out, &eval.done)?;
+    let wall_seconds = began.elapsed().as_secs_f64();
+    let ran = fresh.len();
+    let mut records = eval.done.clone();
     records.extend(fresh);
+    check_complete(&planned, &records)?;
     let records = in_plan_order(records, &planned);
-    let summary = write_summary(&out, &records)?;
-    println!("{}", summary.to_table());
-    println!(
-        "{} episodes ({} run now in {wall:.1} s with {workers} worker{}); results in {}",
-        records.len(),
-        todo.len(),
-        if workers == 1 { "" } else { "s" },
-        out.display()
-    );
-    Ok(())
+    let summary = write_summary(out, &records)?;
+    Ok(Outcome {
+        records,
+        summary,
+        ran,
+        wall_seconds,
+    })
+}
+
+/// Every planned episode has exactly one record.
+pub fn check_complete(planned: &[PlannedEpisode], records: &[EpisodeRecord]) -> Result<(), Failure> {
+    let have: HashSet<EpisodeKey> = records.iter().map(|r| r.key()).collect();
+    let missing: Vec<&PlannedEpisode> = planned.iter().filter(|p| !have.contains(&p.key)).collect();
+    match missing.first() {
+        None => Ok(()),
+        Some(first) => Err(Failure::Negative(format!(
+            "{} of {} planned episodes have no record (the first: {} run {} trial {}); the \
+             finished ones are written, finish the rest with --resume",
+            missing.len(),
+            planned.len(),
+            first.key.task,
+            first.key.run,
+            first.key.trial
+        ))),
+    }
 }
 
 /// The finished episodes of a run folder, dropping a last line a kill cut short.
@@ -130,7 +164,7 @@ pub fn read_finished(dir: &Path) -> Result<Vec<EpisodeRecord>, Failure> {
             "{}: dropping a last line cut short (the run was killed while writing it)",
             path.display()
         );
-        results::episodes_csv::rewrite(&path, &records).map_err(crate::failure::input)?;
+        results::episodes_csv::rewrite(&path, &records).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
     }
     // A duplicated key means the file was edited or two runs wrote to it.
     let mut seen = HashSet::new();
@@ -165,6 +199,31 @@ pub fn write_summary(dir: &Path, records: &[EpisodeRecord]) -> Result<Summary, F
     output::write_json(&dir.join("summary.json"), &summary)?;
     let path: PathBuf = dir.join("summary.csv");
     std::fs::write(&path, summary.to_csv())
-        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))?;
+        .map_err(|e| Failure::io(&path, e))?;
     Ok(summary)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::config::{resolve, RunArgs};
+
+    #[test]
+    fn a_planned_episode_without_a_record_fails_the_run() {
+        let config = resolve(&RunArgs {
+            tasks: vec!["close_box".into()],
+            trials: Some(3),
+            ..RunArgs::default()
+        })
+        .unwrap();
+        let planned = plan::plan(&config, None).unwrap();
+        let record = |p: &PlannedEpisode| workers::not_run(&config, p, "test");
+        let all: Vec<EpisodeRecord> = planned.iter().map(record).collect();
+        assert!(check_complete(&planned, &all).is_ok());
+        let error = check_complete(&planned, &all[..2]).unwrap_err();
+        assert_eq!(error.exit_code(), 1);
+        let message = error.to_string();
+        assert!(message.contains("1 of 3 planned episodes have no record"), "{message}");
+        assert!(message.contains("close_box run 0 trial 2"), "{message}");
+    }
 }

@@ -128,7 +128,7 @@ pub fn default_out(config: &RunConfig, task_args: &[String]) -> PathBuf {
         } else {
             format!("{}-tasks", config.tasks.len())
         };
-    PathBuf::from("runs").join(format!("{}-{tasks}-{}", utc_now().0, config.policy))
+    PathBuf::from("runs").join(format!("{}-{tasks}-{}", utc_now().0, config.policy.name()))
 }
 
 /// Creates a fresh run folder; one that already holds a run is refused.
@@ -140,12 +140,20 @@ pub fn create(dir: &Path) -> Result<(), Failure> {
             dir.display()
         )));
     }
-    std::fs::create_dir_all(dir)
-        .map_err(|e| Failure::Input(format!("--out {}: cannot create it: {e}", dir.display())))?;
+    if dir.exists() && !dir.is_dir() {
+        return Err(Failure::Input(format!(
+            "--out {}: cannot create it: it is a file, not a folder",
+            dir.display()
+        )));
+    }
+    std::fs::create_dir_all(dir).map_err(|e| {
+        Failure::Io(format!("--out {}: cannot create it: {e}", dir.display()))
+    })?;
     // Fail now, not after the first episode, if nothing can be written there.
     let probe = dir.join(".write-test");
-    std::fs::write(&probe, b"")
-        .map_err(|e| Failure::Input(format!("--out {}: cannot write there: {e}", dir.display())))?;
+    std::fs::write(&probe, b"").map_err(|e| {
+        Failure::Io(format!("--out {}: cannot write there: {e}", dir.display()))
+    })?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }
@@ -183,7 +191,7 @@ pub fn write_json<T: Serialize>(path: &Path, value: &T) -> Result<(), Failure> {
     let tmp = path.with_extension("json.tmp");
     std::fs::write(&tmp, text + "\n")
         .and_then(|_| std::fs::rename(&tmp, path))
-        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
+        .map_err(|e| Failure::io(path, e))
 }
 
 #[cfg(test)]

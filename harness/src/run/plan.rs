@@ -42,9 +42,9 @@ pub fn episode_seed(base: u64, task: &str, variation: usize, run: usize, trial: 
 pub fn plan(config: &RunConfig, shard: Option<Shard>) -> Result<Vec<PlannedEpisode>, Failure> {
     let mut all = Vec::new();
     for name in &config.tasks {
-        let task = crate::list_cmd::find_task(name)?;
+        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
         let variations: Vec<usize> = match &config.variation {
-            Some(v) => vec![crate::list_cmd::find_variation(task.as_ref(), v)?],
+            Some(v) => vec![crate::cli::list::find_variation(task.as_ref(), v)?],
             None => (0..task.variations()).collect(),
         };
         let action_mode = config
@@ -105,5 +105,15 @@ mod tests {
             episode_seed(0, "close_box", 0, 1, 2),
             episode_seed(0, "close_box", 0, 2, 1)
         );
+    }
+
+    /// The committed baselines (`results/baselines/`) hold these seeds: a change to the derivation
+    /// re-seeds every baseline and must be made on purpose, with the baselines rewritten.
+    #[test]
+    fn seeds_match_the_committed_baselines() {
+        assert_eq!(episode_seed(0, "close_box", 0, 0, 0), 5428567710338103090);
+        assert_eq!(episode_seed(0, "close_box", 0, 0, 1), 4063613873225424908);
+        assert_eq!(episode_seed(0, "pick_and_place", 0, 0, 0), 11955906174369799935);
+        assert_eq!(episode_seed(0, "pick_and_place", 0, 0, 1), 1112155122361927000);
     }
 }

@@ -10,16 +10,18 @@ use std::sync::{mpsc, Arc, Mutex};
 use results::episodes_csv::EpisodeWriter;
 use results::{EpisodeRecord, Status};
 
-use super::config::RunConfig;
+use super::config::{PolicySpec, RunConfig};
 use super::output::Adapter;
 use super::plan::PlannedEpisode;
+use crate::engine::{episode_start, EpisodeConfig, Env};
 use crate::failure::Failure;
+use crate::recording::{McapSink, VideoSink};
 use crate::render::Renderer;
-use crate::rollout::{episode_start, rollout_recorded, RolloutConfig, RolloutResult};
+use crate::rollout::{rollout, EpisodeSink, RolloutResult};
 use crate::sim::SimConfig;
 
-fn rollout_config(config: &RunConfig, planned: &PlannedEpisode) -> RolloutConfig {
-    RolloutConfig {
+fn episode_config(config: &RunConfig, planned: &PlannedEpisode) -> EpisodeConfig {
+    EpisodeConfig {
         action_mode: planned.action_mode,
         max_steps: planned.max_steps,
         cameras: config.cameras.clone(),
@@ -33,20 +35,21 @@ fn rollout_config(config: &RunConfig, planned: &PlannedEpisode) -> RolloutConfig
     }
 }
 
-/// Fails before any episode runs when the policy cannot act in a task's action mode.
-pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), Failure> {
-    let mut checked: Vec<&str> = Vec::new();
-    let mut policy: Option<Box<dyn policy::Policy>> = None;
+/// Fails before any episode runs when the policy cannot be built or cannot act in a task's
+/// action mode; says whether the policy reads images (a remote one is assumed to).
+pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<bool, Failure> {
     // A policy server is not asked anything before the episodes: its failures are theirs.
-    if config.policy == "remote" {
-        return Ok(());
+    if matches!(config.policy, PolicySpec::Remote(_)) {
+        return Ok(true);
     }
+    let mut policy = super::policies::make(&config.policy, config.seed)?;
+    let mut checked: Vec<&str> = Vec::new();
     for p in planned {
         if checked.contains(&p.key.task.as_str()) {
             continue;
         }
         checked.push(&p.key.task);
-        let task = crate::list_cmd::find_task(&p.key.task)?;
+        let task = tasks::lookup(&p.key.task).map_err(Failure::Input)?;
         let episode =
             tasks::episode(task.as_ref(), p.key.variation_index, p.seed).map_err(Failure::Input)?;
         let start = episode_start(
@@ -54,31 +57,28 @@ pub fn preflight(config: &RunConfig, planned: &[PlannedEpisode]) -> Result<(), F
             p.key.variation_index,
             p.seed,
             &episode,
-            &rollout_config(config, p),
+            &episode_config(config, p),
         );
-        let policy = match &mut policy {
-            Some(p) => p,
-            None => policy.insert(super::policies::make(config)?),
-        };
         if let Err(e) = policy.reset(&start) {
             return Err(Failure::Input(format!(
                 "--policy {} on {}: {e} (see --action-mode)",
-                config.policy, p.key.task
+                config.policy.name(),
+                p.key.task
             )));
         }
     }
-    Ok(())
+    Ok(policy.uses_images())
 }
 
-/// Whether episodes render: cameras are asked for and the policy reads images (the expert and
-/// the baselines do not, so their runs skip the renderer).
-pub fn renders(config: &RunConfig) -> bool {
-    !config.cameras.is_empty() && (config.record.is_some() || super::policies::uses_images(config))
+/// Whether episodes render: cameras are asked for and the policy reads images or the episodes
+/// are recorded (the expert and the baselines read none, so their runs skip the renderer).
+pub fn renders(config: &RunConfig, policy_reads_images: bool) -> bool {
+    !config.cameras.is_empty() && (config.record.is_some() || policy_reads_images)
 }
 
 /// Opens a renderer once when the run renders, to fail early with the reason and record the adapter.
-pub fn probe_renderer(config: &RunConfig) -> Result<Option<Adapter>, Failure> {
-    if !renders(config) {
+pub fn probe_renderer(rendering: bool) -> Result<Option<Adapter>, Failure> {
+    if !rendering {
         return Ok(None);
     }
     let gpu = crate::render::gpu::open(None).map_err(|e| {
@@ -125,8 +125,8 @@ fn record(
         run: planned.key.run,
         trial: planned.key.trial,
         seed: planned.seed,
-        policy: config.policy_label(),
-        checkpoint_hash: config.checkpoint_hash.clone(),
+        policy: config.policy.label(),
+        checkpoint_hash: config.policy.checkpoint_hash().to_string(),
         action_mode: planned.action_mode.name().to_string(),
         success_once: result.success_once,
         success_at_end: result.success_at_end,
@@ -151,71 +151,76 @@ fn record(
     }
 }
 
+/// The record of an episode that could not run at all (no policy, no renderer): an error row
+/// with nothing simulated, so that the run shows it instead of silently missing it.
+pub fn not_run(config: &RunConfig, planned: &PlannedEpisode, why: &str) -> EpisodeRecord {
+    record(
+        config,
+        planned,
+        String::new(),
+        &RolloutResult::failed(why.to_string()),
+    )
+}
+
 /// One episode from its plan entry; a panic inside becomes an error status, not a lost run.
 fn run_one(
     config: &RunConfig,
     planned: &PlannedEpisode,
     policy: &mut dyn policy::Policy,
-    renderer: Option<&mut Renderer>,
+    env: &mut Env,
     out: &Path,
 ) -> EpisodeRecord {
-    let failed = |message: String| RolloutResult {
-        success_once: false,
-        success_at_end: false,
-        first_success_step: None,
-        steps: 0,
-        control_steps: 0,
-        status: Status::Error,
-        error: Some(message),
-        progress: None,
-        rejected_actions: 0,
-        sim_time: 0.0,
-        wall_time: 0.0,
-        policy_seconds: 0.0,
-        physics_seconds: 0.0,
-        render_seconds: 0.0,
-    };
-    let task = match crate::list_cmd::find_task(&planned.key.task) {
+    let task = match tasks::lookup(&planned.key.task) {
         Ok(task) => task,
-        Err(e) => return record(config, planned, String::new(), &failed(e.to_string())),
+        Err(e) => return not_run(config, planned, &e),
     };
     let episode = match tasks::episode(task.as_ref(), planned.key.variation_index, planned.seed) {
         Ok(e) => e,
-        Err(e) => return record(config, planned, String::new(), &failed(e)),
+        Err(e) => return not_run(config, planned, &e),
     };
-    let rc = rollout_config(config, planned);
+    env.reconfigure(episode_config(config, planned));
     let start = episode_start(
         task.as_ref(),
         planned.key.variation_index,
         planned.seed,
         &episode,
-        &rc,
+        env.config(),
     );
+    let instruction = episode.instruction.clone();
     let name = recording_name(planned);
     let dir = out.join("episodes");
     let partial = dir.join(format!("{name}.mcap.partial"));
     let video_partial = dir.join(format!("{name}.gif.partial"));
-    let recording = crate::rollout::Recording {
-        mcap: config.record.filter(|r| r.mcap).map(|_| partial.clone()),
-        video: config
-            .record
-            .filter(|r| r.video)
-            .map(|_| video_partial.clone()),
-        checkpoint_hash: config.checkpoint_hash.clone(),
-        demo: None,
-    };
+    let hash = config.policy.checkpoint_hash().to_string();
+    let mut mcap = config
+        .record
+        .filter(|r| r.mcap)
+        .map(|_| McapSink::new(partial.clone(), hash));
+    let mut video = config
+        .record
+        .filter(|r| r.video)
+        .map(|_| VideoSink::new(video_partial.clone()));
+    let mut sinks: Vec<&mut dyn EpisodeSink> = Vec::new();
+    if let Some(m) = mcap.as_mut() {
+        sinks.push(m);
+    }
+    if let Some(v) = video.as_mut() {
+        sinks.push(v);
+    }
     let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
-        rollout_recorded(&episode, &start, policy, renderer, &rc, &recording)
+        rollout(env, episode, &start, policy, &mut sinks)
     }));
+    drop(sinks);
+    drop((mcap, video));
     let result = outcome.unwrap_or_else(|panic| {
         let why = panic
             .downcast_ref::<String>()
             .cloned()
             .or_else(|| panic.downcast_ref::<&str>().map(|s| s.to_string()))
             .unwrap_or_else(|| "unknown".to_string());
-        failed(format!("internal error (a bug, please report it): {why}"))
+        RolloutResult::failed(format!("internal error (a bug, please report it): {why}"))
     });
-    let mut rec = record(config, planned, episode.instruction.clone(), &result);
+    let mut rec = record(config, planned, instruction, &result);
     rec.policy_notes = policy.notes();
     rec.policy_timing = policy.timing();
     if let Some(mode) = config.record {
@@ -260,9 +265,57 @@ fn recording_name(p: &PlannedEpisode) -> String {
     format!("{}{variation}-r{}-t{}", p.key.task, p.key.run, p.key.trial)
 }
 
+/// Why a worker cannot run episodes at all: every episode it takes becomes an error row.
+fn worker_setup(config: &RunConfig, rendering: bool) -> Result<(Box<dyn policy::Policy>, Env), String> {
+    let renderer = if rendering {
+        let gpu = crate::render::gpu::open(None)
+            .map_err(|e| format!("this worker could not open a renderer: {e}"))?;
+        Some(Renderer::new(gpu))
+    } else {
+        None
+    };
+    let policy = super::policies::make(&config.policy, config.seed)
+        .map_err(|e| format!("this worker could not build its policy: {e}"))?;
+    let env = Env::new(
+        EpisodeConfig::for_task(tasks::all()[0].as_ref(), None),
+        renderer,
+    );
+    Ok((policy, env))
+}
+
+/// One worker: takes episodes from `queue` until it is empty, sending each record.
+fn work(
+    config: &RunConfig,
+    setup: Result<(Box<dyn policy::Policy>, Env), String>,
+    queue: &Mutex<VecDeque<PlannedEpisode>>,
+    send: &mpsc::Sender<EpisodeRecord>,
+    out: &Path,
+) {
+    let mut setup = setup;
+    loop {
+        let next = queue.lock().expect("queue").pop_front();
+        let Some(planned) = next else { break };
+        let mut rec = match &mut setup {
+            Ok((policy, env)) => run_one(config, &planned, policy.as_mut(), env, out),
+            Err(why) => not_run(config, &planned, why),
+        };
+        rec.error = rec.error.replace(['\n', '\r'], " ");
+        if send.send(rec).is_err() {
+            break;
+        }
+    }
+    // The process ends with the run: leave the device to the OS rather than tear it down here.
+    // Mesa's GL driver crashed once here ("double free") while a worker destroyed its context
+    // under load; nothing is lost by not destroying it.
+    if let Ok((_, env)) = setup {
+        std::mem::forget(env.into_renderer());
+    }
+}
+
 /// Runs `todo` on `workers` threads, appending each record to `csv` as it arrives.
 pub fn run_all(
     config: &RunConfig,
+    rendering: bool,
     todo: &[PlannedEpisode],
     workers: usize,
     out: &Path,
@@ -270,12 +323,10 @@ pub fn run_all(
 ) -> Result<Vec<EpisodeRecord>, Failure> {
     if config.record.is_some() {
         let dir = out.join("episodes");
-        std::fs::create_dir_all(&dir).map_err(|e| {
-            Failure::Input(format!("--record: cannot create {}: {e}", dir.display()))
-        })?;
+        std::fs::create_dir_all(&dir).map_err(|e| Failure::io(&dir, e))?;
     }
-    let mut writer =
-        EpisodeWriter::append(&out.join("episodes.csv")).map_err(crate::failure::input)?;
+    let csv = out.join("episodes.csv");
+    let mut writer = EpisodeWriter::append(&csv).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
     let queue = Arc::new(Mutex::new(todo.iter().cloned().collect::<VecDeque<_>>()));
     let (send, receive) = mpsc::channel::<EpisodeRecord>();
     let mut progress = Progress::new(todo.len(), done);
@@ -284,40 +335,16 @@ pub fn run_all(
         for _ in 0..workers.min(todo.len().max(1)) {
             let (queue, send) = (queue.clone(), send.clone());
             scope.spawn(move || {
-                let rendering = renders(config);
-                let mut renderer = if rendering {
-                    crate::render::gpu::open(None).ok().map(Renderer::new)
-                } else {
-                    None
-                };
-                let Ok(mut policy) = super::policies::make(config) else {
-                    return;
-                };
-                loop {
-                    let next = queue.lock().expect("queue").pop_front();
-                    let Some(planned) = next else { break };
-                    let mut rec = if renderer.is_none() && rendering {
-                        let mut r = run_one(config, &planned, policy.as_mut(), None, out);
-                        r.status = Status::Error;
-                        r.error = "this worker could not open a renderer".into();
-                        r
-                    } else {
-                        run_one(config, &planned, policy.as_mut(), renderer.as_mut(), out)
-                    };
-                    rec.error = rec.error.replace(['\n', '\r'], " ");
-                    if send.send(rec).is_err() {
-                        break;
-                    }
+                let setup = worker_setup(config, rendering);
+                if let Err(why) = &setup {
+                    tracing::error!("{why}");
                 }
-                // The process ends with the run: leave the device to the OS rather than tear it
-                // down here. Mesa's GL driver crashed once here ("double free") while a worker
-                // destroyed its context under load; nothing is lost by not destroying it.
-                std::mem::forget(renderer);
+                work(config, setup, &queue, &send, out);
             });
         }
         drop(send);
         for rec in receive {
-            writer.write(&rec).map_err(crate::failure::input)?;
+            writer.write(&rec).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
             progress.finished(&rec);
             fresh.push(rec);
         }
@@ -325,6 +352,44 @@ pub fn run_all(
     })?;
     progress.end();
     Ok(fresh)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run::config::{resolve, RunArgs};
+
+    fn planned(config: &RunConfig) -> Vec<PlannedEpisode> {
+        crate::run::plan::plan(config, None).unwrap()
+    }
+
+    #[test]
+    fn a_worker_that_cannot_set_up_writes_an_error_row_for_every_episode_it_takes() {
+        let config = resolve(&RunArgs {
+            tasks: vec!["close_box".into()],
+            trials: Some(3),
+            ..RunArgs::default()
+        })
+        .unwrap();
+        let queue = Mutex::new(planned(&config).into_iter().collect::<VecDeque<_>>());
+        let (send, receive) = mpsc::channel();
+        let out = tempfile::tempdir().unwrap();
+        work(
+            &config,
+            Err("this worker could not open a renderer: no adapter".into()),
+            &queue,
+            &send,
+            out.path(),
+        );
+        drop(send);
+        let records: Vec<EpisodeRecord> = receive.into_iter().collect();
+        assert_eq!(records.len(), 3, "one row per episode taken");
+        for r in &records {
+            assert_eq!(r.status, Status::Error);
+            assert_eq!(r.steps, 0, "the episode must not have run");
+            assert!(r.error.contains("could not open a renderer"), "{}", r.error);
+        }
+    }
 }
 
 /// A progress bar with the success so far per task on a terminal; a log line per episode otherwise.

@@ -12,6 +12,25 @@ pub enum GraspMode {
     Physical,
 }
 
+impl GraspMode {
+    pub const ALL: [GraspMode; 2] = [GraspMode::Attach, GraspMode::Physical];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            GraspMode::Attach => "attach",
+            GraspMode::Physical => "physical",
+        }
+    }
+
+    /// A mode by name, or an error that lists them.
+    pub fn parse(name: &str) -> Result<GraspMode, String> {
+        GraspMode::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .ok_or_else(|| format!("unknown grasp mode '{name}'; use attach or physical"))
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SimConfig {
     /// Physics steps per simulated second.

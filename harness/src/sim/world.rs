@@ -6,7 +6,7 @@ use std::collections::HashMap;
 use nalgebra::Isometry3;
 use rapier3d::parry::query::intersection_test;
 use rapier3d::prelude::*;
-use tasks::{ObjectJointKind, Scene, SensorVolume, WorldView};
+use tasks::{ObjectJointKind, Scene, SensorVolume};
 
 use super::config::SimConfig;
 use super::control::Controller;
@@ -495,27 +495,6 @@ impl World {
         }
         parts.extend(self.mark_render_parts());
         parts
-    }
-
-    /// A scene camera at its current pose with intrinsics for `width` x `height` pixels.
-    pub fn camera_view(
-        &self,
-        name: &str,
-        width: u32,
-        height: u32,
-    ) -> Option<crate::render::CameraView> {
-        let spec = self.cameras.iter().find(|c| c.name == name)?;
-        let mount = match &spec.mount {
-            tasks::CameraMount::World => Isometry3::identity(),
-            tasks::CameraMount::RobotLink(link) => self.link_pose(link)?,
-        };
-        Some(crate::render::CameraView {
-            name: spec.name.clone(),
-            pose: mount * spec.pose,
-            intrinsics: crate::render::Intrinsics::from_fov(width, height, spec.fov_y),
-            near: spec.near,
-            far: spec.far,
-        })
     }
 
     /// Collider pairs touching now.

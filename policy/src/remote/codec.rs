@@ -96,8 +96,11 @@ pub fn decode_array(value: &Value) -> Result<Array, String> {
             ))
         }
     };
-    let count: usize = shape.iter().product();
-    if data.len() != count * size {
+    let bytes = shape
+        .iter()
+        .try_fold(size, |total, &n| total.checked_mul(n))
+        .ok_or_else(|| format!("shape {shape:?} is too large"))?;
+    if data.len() != bytes {
         return Err(format!(
             "{} bytes of data for shape {shape:?} of {dtype}",
             data.len()
@@ -139,4 +142,46 @@ pub fn decode(bytes: &[u8]) -> Result<Value, String> {
         ));
     }
     Ok(value)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn arrays_round_trip_through_msgpack() {
+        let values = [0.5, -1.25, 3.0, 1e-3];
+        let message = Value::Map(vec![
+            (Value::String("state".into()), f32_array(&values, &[2, 2])),
+            (Value::String("image".into()), u8_array(&[1, 2, 3, 4, 5, 6], &[1, 2, 3])),
+        ]);
+        let decoded = decode(&encode(&message)).unwrap();
+        let state = decode_array(get(&decoded, "state").unwrap()).unwrap();
+        assert_eq!(state.shape, [2, 2]);
+        assert_eq!(state.dtype, "<f4");
+        for (got, want) in state.values.iter().zip(values) {
+            assert!((got - want).abs() < 1e-6);
+        }
+        let image = decode_array(get(&decoded, "image").unwrap()).unwrap();
+        assert_eq!((image.dtype.as_str(), image.shape.as_slice()), ("|u1", &[1, 2, 3][..]));
+        assert_eq!(image.values, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
+    }
+
+    #[test]
+    fn malformed_messages_are_errors_not_panics() {
+        let bytes = encode(&Value::Map(vec![(
+            Value::String("state".into()),
+            f32_array(&[1.0, 2.0], &[2]),
+        )]));
+        for cut in 0..bytes.len() {
+            let _ = decode(&bytes[..cut]);
+        }
+        assert!(decode(&bytes[..bytes.len() - 1]).is_err());
+        // A shape that claims more values than the data holds.
+        let lying = ndarray(vec![0; 8], "<f4", &[1 << 40]);
+        assert!(decode_array(&lying).is_err());
+        let overflowing = ndarray(vec![0; 8], "<f4", &[1 << 40, 1 << 40]);
+        assert!(decode_array(&overflowing).is_err());
+        assert!(decode_array(&Value::from(3)).is_err());
+    }
 }

@@ -119,11 +119,13 @@ pub fn scatter(rng: &mut ChaCha8Rng, radii: &[f64], gap: f64) -> Option<Vec<[f64
 }
 
 /// Draws a layout and its expert plan until the arm can follow the plan from the ready pose (as
-/// RLBench redraws unreachable placements), at most 40 times.
+/// RLBench redraws unreachable placements), at most 40 times. An error (naming `task`) when no
+/// draw fits the objects on the table at all.
 pub fn place_reachable<T>(
     rng: &mut ChaCha8Rng,
+    task: &str,
     mut sample: impl FnMut(&mut ChaCha8Rng) -> Option<(T, Vec<Keyframe>)>,
-) -> (T, Vec<Keyframe>) {
+) -> Result<(T, Vec<Keyframe>), String> {
     const MAX_RESET_ATTEMPTS: usize = 40;
     let mut last = None;
     for _ in 0..MAX_RESET_ATTEMPTS {
@@ -135,5 +137,9 @@ pub fn place_reachable<T>(
             }
         }
     }
-    last.expect("a layout in 40 draws: the tabletop region holds the task's objects")
+    last.ok_or_else(|| {
+        format!(
+            "{task}: no layout of its objects fits the tabletop region in {MAX_RESET_ATTEMPTS} draws"
+        )
+    })
 }

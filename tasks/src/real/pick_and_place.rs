@@ -18,7 +18,7 @@ use crate::conditions::Condition;
 use crate::placement::TABLE_TOP;
 use crate::scene::{Body, BodyKind, Geometry, Sensor, SensorVolume, Shape};
 use crate::task::{Episode, Keyframe, Suite, Task};
-use policy::ActionMode;
+use robots::ActionMode;
 
 pub struct PickAndPlace;
 
@@ -81,7 +81,7 @@ impl Task for PickAndPlace {
         }
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let cube_target = variation == 0;
         // Footprint radii, largest first so that the scatter rarely runs out of room.
@@ -92,7 +92,7 @@ impl Task for PickAndPlace {
         radii[BLOCK] = 0.04;
         radii[CUBE] = 0.036;
         radii[CAN] = 0.034;
-        let (layout, expert) = super::place_reachable(rng, |rng| {
+        let (layout, expert) = super::place_reachable(rng, self.name(), |rng| {
             let spots = super::scatter(rng, &radii, 0.03)?;
             let yaws: Vec<f64> = (0..radii.len()).map(|_| uniform(rng, -pi, pi)).collect();
             let (object, container, grasp_height, release_height, period) = if cube_target {
@@ -108,7 +108,7 @@ impl Task for PickAndPlace {
                 release_height,
             );
             Some(((spots, yaws), expert))
-        });
+        })?;
         let (spots, yaws) = layout;
         let at = |i: usize| on_table(spots[i][0], spots[i][1], yaws[i]);
 
@@ -193,7 +193,7 @@ impl Task for PickAndPlace {
         } else {
             ("croissant", "basket_inside")
         };
-        Episode {
+        Ok(Episode {
             frame: at(if cube_target { BOWL } else { BASKET }),
             scene: super::scene(
                 vec![bowl, basket, cube, croissant, can, block],
@@ -215,7 +215,7 @@ impl Task for PickAndPlace {
                 Condition::NothingGrasped,
             ],
             expert,
-        }
+        })
     }
 }
 

@@ -16,7 +16,7 @@ use super::{keyframe, nearest_yaw, on_table, TABLETOP_X, TABLETOP_Y};
 use crate::conditions::Condition;
 use crate::scene::{Body, BodyKind, ObjectJoint, ObjectJointKind, Shape, Socket};
 use crate::task::{Episode, Keyframe, Suite, Task};
-use policy::ActionMode;
+use robots::ActionMode;
 
 pub struct UnplugCharger;
 
@@ -55,9 +55,9 @@ impl Task for UnplugCharger {
         }
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
-        let ((strip_pose, socket), expert) = super::place_reachable(rng, |rng| {
+        let ((strip_pose, socket), expert) = super::place_reachable(rng, self.name(), |rng| {
             let reach = 0.16;
             let x = uniform(rng, TABLETOP_X[0] + reach, TABLETOP_X[1] - reach);
             let y = uniform(rng, TABLETOP_Y[0] + reach, TABLETOP_Y[1] - reach);
@@ -67,7 +67,7 @@ impl Task for UnplugCharger {
             let strip_pose = on_table(x, y, yaw);
             let expert = plan(&strip_pose, socket, yaw);
             Some(((strip_pose, socket), expert))
-        });
+        })?;
 
         let [sx, sy, sz] = STRIP_SIZE;
         let mut strip_shapes = vec![Shape::cuboid([sx, sy, sz], [0.0, 0.0, sz / 2.0])];
@@ -118,7 +118,7 @@ impl Task for UnplugCharger {
                 detent_force: 6.0,
             }),
         };
-        Episode {
+        Ok(Episode {
             frame: strip_pose,
             scene: super::scene(vec![strip, charger], vec![joint], Vec::new(), Vec::new()),
             instruction: crate::rlbench::instruction(rng, INSTRUCTIONS),
@@ -133,7 +133,7 @@ impl Task for UnplugCharger {
                 },
             ],
             expert,
-        }
+        })
     }
 }
 

@@ -14,7 +14,7 @@ use super::{keyframe, nearest_yaw, on_table};
 use crate::conditions::Condition;
 use crate::scene::{Body, BodyKind, Marks, Shape};
 use crate::task::{Episode, Keyframe, Suite, Task};
-use policy::ActionMode;
+use robots::ActionMode;
 
 pub struct WipeWhiteboard;
 
@@ -59,8 +59,8 @@ impl Task for WipeWhiteboard {
         }
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
-        let ((board_pose, eraser_local, strokes), expert) = super::place_reachable(rng, |rng| {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
+        let ((board_pose, eraser_local, strokes), expert) = super::place_reachable(rng, self.name(), |rng| {
             let board = on_table(
                 uniform(rng, 0.17, 0.30),
                 uniform(rng, -0.10, 0.10),
@@ -73,7 +73,7 @@ impl Task for WipeWhiteboard {
             let strokes = draw_strokes(rng);
             let expert = plan(&board, &eraser, &strokes);
             Some(((board, eraser, strokes), expert))
-        });
+        })?;
         let cells = cells_under(&strokes);
         let [bx, by, bz] = BOARD_SIZE;
         let board = Body::compound(
@@ -109,7 +109,7 @@ impl Task for WipeWhiteboard {
             cell_size: CELL,
             color: [0.85, 0.08, 0.08, 1.0],
         };
-        Episode {
+        Ok(Episode {
             frame: board_pose,
             scene: super::scene(vec![board, eraser], Vec::new(), Vec::new(), vec![marks]),
             instruction: crate::rlbench::instruction(rng, INSTRUCTIONS),
@@ -118,7 +118,7 @@ impl Task for WipeWhiteboard {
                 fraction: WIPED,
             }],
             expert,
-        }
+        })
     }
 }
 

@@ -49,7 +49,7 @@ impl Task for CloseBox {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let (frame, expert) = super::place(
             rng,
@@ -107,7 +107,7 @@ impl Task for CloseBox {
             friction: 0.0,
             socket: None,
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(vec![base, lid], vec![joint], Vec::new()),
             instruction: super::instruction(rng, INSTRUCTIONS),
@@ -117,7 +117,7 @@ impl Task for CloseBox {
                 threshold: 2.6,
             }],
             expert,
-        }
+        })
     }
 }
 

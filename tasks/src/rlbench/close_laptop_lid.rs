@@ -48,7 +48,7 @@ impl Task for CloseLaptopLid {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let (frame, expert) = super::place(
             rng,
@@ -104,7 +104,7 @@ impl Task for CloseLaptopLid {
             friction: 0.0,
             socket: None,
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(vec![holder, base, lid], vec![joint], Vec::new()),
             instruction: super::instruction(rng, INSTRUCTIONS),
@@ -114,7 +114,7 @@ impl Task for CloseLaptopLid {
                 threshold: 1.79,
             }],
             expert,
-        }
+        })
     }
 }
 

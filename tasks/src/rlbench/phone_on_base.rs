@@ -35,7 +35,7 @@ impl Task for PhoneOnBase {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let (frame, expert) = super::place(
             rng,
@@ -76,7 +76,7 @@ impl Task for PhoneOnBase {
             pose: Isometry3::translation(0.0010, 0.0660, 0.0390 + 0.025),
             attached_to: Some("phone_case".into()),
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(vec![case, phone], Vec::new(), vec![sensor]),
             instruction: super::instruction(rng, INSTRUCTIONS),
@@ -89,7 +89,7 @@ impl Task for PhoneOnBase {
                 Condition::NothingGrasped,
             ],
             expert,
-        }
+        })
     }
 }
 

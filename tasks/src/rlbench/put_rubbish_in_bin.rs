@@ -39,7 +39,7 @@ impl Task for PutRubbishInBin {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         // RLBench: pos = randint(3); 0 swaps the rubbish's x, y with tomato2's, 2 with tomato1's.
         let swap = index(rng, 3);
@@ -129,7 +129,7 @@ impl Task for PutRubbishInBin {
             pose: Isometry3::translation(cx, cy, 0.0028 + 0.03),
             attached_to: Some("bin".into()),
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(
                 vec![
@@ -148,7 +148,7 @@ impl Task for PutRubbishInBin {
                 negated: false,
             }],
             expert,
-        }
+        })
     }
 }
 

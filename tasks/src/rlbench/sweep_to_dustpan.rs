@@ -47,7 +47,7 @@ impl Task for SweepToDustpan {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let (frame, expert) = super::place(
             rng,
@@ -126,13 +126,13 @@ impl Task for SweepToDustpan {
             pose: Isometry3::translation(0.0, -0.3000, -0.0020 + 0.025),
             attached_to: Some("dustpan".into()),
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(bodies, Vec::new(), vec![sensor]),
             instruction: super::instruction(rng, INSTRUCTIONS),
             success,
             expert,
-        }
+        })
     }
 }
 

@@ -35,7 +35,7 @@ impl Task for TakeUmbrellaOutOfUmbrellaStand {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let (frame, expert) = super::place(
             rng,
@@ -95,7 +95,7 @@ impl Task for TakeUmbrellaOutOfUmbrellaStand {
             pose: Isometry3::translation(cx, cy, 0.0175 + 0.05),
             attached_to: Some("stand".into()),
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(vec![stand, umbrella], Vec::new(), vec![sensor]),
             instruction: super::instruction(rng, INSTRUCTIONS),
@@ -105,7 +105,7 @@ impl Task for TakeUmbrellaOutOfUmbrellaStand {
                 negated: true,
             }],
             expert,
-        }
+        })
     }
 }
 

@@ -45,7 +45,7 @@ impl Task for ToiletSeatDown {
         INSTRUCTIONS
     }
 
-    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Episode {
+    fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
         let pi = std::f64::consts::PI;
         let (frame, expert) = super::place(
             rng,
@@ -114,7 +114,7 @@ impl Task for ToiletSeatDown {
             friction: 0.0,
             socket: None,
         };
-        Episode {
+        Ok(Episode {
             frame: frame.pose,
             scene: super::scene(vec![toilet, seat], vec![joint], Vec::new()),
             instruction: super::instruction(rng, INSTRUCTIONS),
@@ -124,7 +124,7 @@ impl Task for ToiletSeatDown {
                 threshold: 1.7,
             }],
             expert,
-        }
+        })
     }
 }
 

@@ -10,7 +10,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use crate::action::{ActionMode, MAX_EE_ROTATION, MAX_EE_TRANSLATION};
+use policy::action::{ActionMode, MAX_EE_ROTATION, MAX_EE_TRANSLATION};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]

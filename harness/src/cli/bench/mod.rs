@@ -1,6 +1,9 @@
 //! `harness bench sim`: physics and control-step rates on the anchor scene of
 //! `../shared/anchors/README.md`, measured the way the PyBullet and MuJoCo anchors are.
 
+pub mod episode;
+pub mod mind_policy;
+
 use std::time::Instant;
 
 use clap::{Args, Subcommand};
@@ -24,11 +27,11 @@ pub enum BenchCommand {
     Render(RenderBenchArgs),
     /// Whole episodes of the expert on every task: episodes/s and actions/s of the full loop
     /// (simulation, rendering of the cameras, policy), split into its parts.
-    Episode(crate::bench_episode::EpisodeBenchArgs),
+    Episode(episode::EpisodeBenchArgs),
     /// MinD's latency per call split into LoDiff-Visual, DiffMatcher and HiDiff-Policy, with
     /// parameter counts and the policy rates with a full re-plan every step and with chunks:
     /// `harness bench policy --policy mind --config tiny|small|base`.
-    Policy(crate::bench_policy::PolicyBenchArgs),
+    Policy(mind_policy::PolicyBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -43,7 +46,7 @@ pub struct RenderBenchArgs {
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
-    pub quality: crate::render_cmd::QualityArgs,
+    pub quality: crate::cli::render::QualityArgs,
 }
 
 #[derive(Debug, Args)]
@@ -121,8 +124,8 @@ pub struct SimBenchResult {
 pub fn run(command: BenchCommand) -> Result<(), Failure> {
     match command {
         BenchCommand::Render(args) => bench_render(&args),
-        BenchCommand::Episode(args) => crate::bench_episode::bench_episode(&args),
-        BenchCommand::Policy(args) => crate::bench_policy::bench_policy(&args),
+        BenchCommand::Episode(args) => episode::bench_episode(&args),
+        BenchCommand::Policy(args) => mind_policy::bench_policy(&args),
         BenchCommand::Sim(args) => {
             if args.repeats == 0 || !(args.seconds.is_finite() && args.seconds > 0.0) {
                 return Err(Failure::Input(

@@ -13,7 +13,9 @@ use results::{EpisodeRecord, Summary};
 use serde::{Deserialize, Serialize};
 
 use crate::failure::Failure;
-use crate::run::config::{RunArgs, RunConfig};
+use crate::run::args::RunArgs;
+use crate::run::config::{PolicySpec, RunConfig};
+use crate::run::Evaluation;
 
 pub const BASELINE_FORMAT: &str = "harness-baseline/1";
 
@@ -108,28 +110,31 @@ pub fn bmf(summary: &Summary) -> serde_json::Value {
 
 fn write(path: &Path, text: &str) -> Result<(), Failure> {
     std::fs::write(path, text)
-        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
+        .map_err(|e| Failure::io(&path, e))
 }
 
 /// A baseline of a MinD checkpoint compares only against the same weights: other weights are a
 /// different policy, for which the baseline has to be rewritten, not a regression.
 fn check_same_weights(config: &RunConfig, baseline: &Path) -> Result<(), Failure> {
+    let PolicySpec::Mind(spec) = &config.policy else {
+        return Ok(());
+    };
     // Random weights drawn from the seed (no checkpoint) need no check.
-    if config.policy != "mind" || (config.checkpoint.is_none() && config.random_init.is_some()) {
+    if spec.checkpoint.is_none() && spec.random_init.is_some() {
         return Ok(());
     }
-    let dir = config
+    let dir = spec
         .checkpoint
         .clone()
-        .unwrap_or_else(policy::mind::model::shipped_checkpoint);
-    let hash = policy::mind::model::Mind::checkpoint_hash(&dir)
+        .unwrap_or_else(mind::model::shipped_checkpoint);
+    let hash = mind::model::Mind::checkpoint_hash(&dir)
         .map_err(|e| Failure::Input(format!("--baseline {}: {e}", baseline.display())))?;
-    if hash != config.checkpoint_hash {
+    if hash != spec.checkpoint_hash {
         return Err(Failure::Input(format!(
             "--baseline {} was made with MinD weights {}, but {} now holds {}; rewrite it with \
              `harness nightly --update --policy mind --baseline {}`",
             baseline.display(),
-            &config.checkpoint_hash[..config.checkpoint_hash.len().min(12)],
+            &spec.checkpoint_hash[..spec.checkpoint_hash.len().min(12)],
             dir.display(),
             &hash[..12],
             baseline.display()
@@ -149,7 +154,14 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
     } else {
         Some(read_baseline(&args.baseline)?)
     };
-    let run = match &baseline {
+    let workers = match args.workers {
+        Some(0) => return Err(Failure::Input("--workers must be at least 1".into())),
+        Some(n) => n,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    };
+    // The baseline's own experiment, restricted to the suite's tasks: its typed configuration,
+    // not a command line rebuilt from it.
+    let config = match &baseline {
         Some(b) => {
             let missing: Vec<&String> = tasks
                 .iter()
@@ -162,60 +174,24 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
                     b.config.tasks
                 )));
             }
-            let c = &b.config;
-            check_same_weights(c, &args.baseline)?;
-            RunArgs {
+            check_same_weights(&b.config, &args.baseline)?;
+            RunConfig {
                 tasks: tasks.clone(),
-                policy: Some(c.policy.clone()),
-                checkpoint: c.checkpoint.clone(),
-                random_init: c.random_init.is_some(),
-                mind_config: c.random_init.clone(),
-                intervention: c.intervention.clone(),
-                policy_url: c.remote.as_ref().map(|r| r.url.clone()),
-                replan_steps: c.remote.as_ref().map(|r| r.replan_steps),
-                policy_timeout: c.remote.as_ref().map(|r| r.timeout_s),
-                obs_keys: c.remote.as_ref().map(|r| {
-                    let k = &r.keys;
-                    format!(
-                        "image={},wrist_image={},state={},prompt={}",
-                        k.image, k.wrist_image, k.state, k.prompt
-                    )
-                }),
-                trials: Some(c.trials),
-                runs: Some(c.runs),
-                seed: Some(c.seed),
-                variation: c.variation.clone(),
-                max_steps: c.max_steps,
-                action_mode: c.action_mode.map(|m| m.name().to_string()),
-                cameras: Some(if c.cameras.is_empty() {
-                    "none".into()
-                } else {
-                    c.cameras.join(",")
-                }),
-                image_size: Some(c.image_size),
-                grasp: Some(match c.grasp {
-                    crate::sim::GraspMode::Attach => "attach".into(),
-                    crate::sim::GraspMode::Physical => "physical".into(),
-                }),
-                continue_after_success: c.continue_after_success,
-                workers: args.workers,
-                out: Some(out.clone()),
-                ..RunArgs::default()
+                ..b.config.clone()
             }
         }
-        None => RunArgs {
+        None => crate::run::config::resolve(&RunArgs {
             tasks: tasks.clone(),
             policy: Some(args.policy.clone()),
             checkpoint: args.checkpoint.clone(),
             trials: Some(args.trials),
-            workers: args.workers,
-            out: Some(out.clone()),
             ..RunArgs::default()
-        },
+        })?,
     };
-    crate::run::evaluate(run)?;
-    let current = crate::compare_cmd::read_run(&out)?;
-    let summary = Summary::of(&current);
+    let outcome = crate::run::execute(&Evaluation::new(config, out.clone(), workers)?)?;
+    println!("{}", outcome.summary.to_table());
+    let current = outcome.records;
+    let summary = outcome.summary;
     write(
         &out.join("bmf.json"),
         &(serde_json::to_string_pretty(&bmf(&summary)).expect("serialisable") + "\n"),

@@ -7,8 +7,12 @@
 //! - [`autoencoder`], [`unet`]: LoDiff-Visual; [`text`]: the instruction encoder;
 //! - [`matcher`]: DiffMatcher; [`dit`]: HiDiff-Policy's DiT;
 //! - [`model`]: the whole model, checkpoints and the inference steps;
-//! - [`train`]: the co-training losses;
-//! - [`policy`]: MinD as a [`crate::Policy`] with dual-rate execution and interventions.
+//! - [`train`]: the co-training losses; [`training`]: the training loop and its data pipeline
+//!   (`harness train`), [`train_plot`]: its loss curves;
+//! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions.
+
+/// The ML framework MinD is written in.
+pub use burn;
 
 pub mod autoencoder;
 pub mod config;
@@ -20,4 +24,6 @@ pub mod policy;
 pub mod schedule;
 pub mod text;
 pub mod train;
+pub mod train_plot;
+pub mod training;
 pub mod unet;

@@ -67,7 +67,7 @@ pub fn report(args: ReportArgs) -> Result<(), Failure> {
         html,
         "<p class=\"meta\">policy <b>{}</b>; {} trials x {} run(s), base seed {}; {} of {} episodes \
          finished; started {}; harness {} (git {}), rapier3d {}, wgpu {}; {} ({} CPUs){}</p>",
-        escape(&c.policy),
+        escape(c.policy.name()),
         c.trials,
         c.runs,
         c.seed,
@@ -164,7 +164,7 @@ pub fn report(args: ReportArgs) -> Result<(), Failure> {
     html.push_str("</table></body></html>\n");
     let out = args.out.unwrap_or_else(|| args.dir.join("report.html"));
     std::fs::write(&out, html)
-        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", out.display())))?;
+        .map_err(|e| Failure::io(&out, e))?;
     println!("{}", out.display());
     Ok(())
 }

@@ -5,7 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use policy::mind::model::{Mind, WeightsDtype, WEIGHTS_FILE};
+use mind::model::{Mind, WeightsDtype, WEIGHTS_FILE};
 
 use crate::failure::Failure;
 
@@ -33,7 +33,7 @@ pub enum Dtype {
 const RECORDS: [&str; 3] = ["train_log.csv", "train_loss.png", "train_state.json"];
 
 pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
-    let input = |e: policy::mind::model::MindError| Failure::Input(format!("{e}"));
+    let input = |e: mind::model::MindError| Failure::Input(format!("{e}"));
     let dirs = Mind::checkpoint_dirs(&args.dir).map_err(input)?;
     let models = Mind::load_all(&args.dir).map_err(input)?;
     println!(

@@ -1,4 +1,4 @@
-//! `harness train`: MinD co-trained on `harness collect` demonstrations (the paper's recipe:
+//! The training loop behind `harness train`: MinD co-trained on `harness collect` demonstrations (the paper's recipe:
 //! video, action and alignment losses, AdamW with warmup and cosine decay, gradient clipping,
 //! q01/q99 action normalisation, random-crop and colour-jitter augmentation), with a CSV loss log,
 //! a PNG plot of the curves, periodic checkpoints and `--resume`. Ablations train the paper's
@@ -12,20 +12,31 @@ use std::time::Instant;
 
 use clap::{Args, ValueEnum};
 use nalgebra::{Quaternion, UnitQuaternion};
-use policy::burn::module::Module;
-use policy::burn::optim::grad_clipping::GradientClippingConfig;
-use policy::burn::optim::{AdamWConfig, GradientsParams};
-use policy::burn::tensor::{Device, Tensor};
-use policy::mind::config::{ActionSpace, MindConfig, STATE_DIM};
-use policy::mind::layers::from_vec;
-use policy::mind::model::{state_features, Mind};
-use policy::mind::train::{autoencoder_losses, losses, Batch, LossValues, LossWeights};
+use burn::module::Module;
+use burn::optim::grad_clipping::GradientClippingConfig;
+use burn::optim::{AdamWConfig, GradientsParams};
+use burn::tensor::{Device, Tensor};
+use crate::config::{ActionSpace, MindConfig, STATE_DIM};
+use crate::layers::from_vec;
+use crate::model::{state_features, Mind};
+use crate::train::{autoencoder_losses, losses, Batch, LossValues, LossWeights};
 use policy::ActionMode;
 use robots::random::{index, uniform, ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use crate::collect::{read_manifest, read_steps, DemoStep};
-use crate::failure::Failure;
+use policy::demos::{read_manifest, read_steps, DemoStep};
+
+/// Why a training did not run or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum TrainError {
+    /// The options or the data cannot be used (or an output cannot be written); the message
+    /// names which.
+    #[error("{0}")]
+    Input(String),
+    /// The training ran and went wrong (a non-finite loss).
+    #[error("{0}")]
+    Negative(String),
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
@@ -140,22 +151,22 @@ fn action_space(episodes: &[Episode], mode: ActionMode) -> ActionSpace {
     ActionSpace { mode, low, high }
 }
 
-fn load_data(dirs: &[PathBuf]) -> Result<(Vec<Episode>, ActionMode, usize), Failure> {
+fn load_data(dirs: &[PathBuf]) -> Result<(Vec<Episode>, ActionMode, usize), TrainError> {
     let mut episodes = Vec::new();
     let mut mode = None;
     let mut image_size = 0;
     for dir in dirs {
-        let manifest = read_manifest(dir).map_err(|e| Failure::Input(format!("--data: {e}")))?;
+        let manifest = read_manifest(dir).map_err(|e| TrainError::Input(format!("--data: {e}")))?;
         image_size = manifest.image_size as usize;
         if !manifest.cameras.iter().any(|c| c == "front") {
-            return Err(Failure::Input(format!(
+            return Err(TrainError::Input(format!(
                 "--data {}: MinD trains on the front camera, which it lacks",
                 dir.display()
             )));
         }
         for e in manifest.episodes {
             if *mode.get_or_insert(e.action_mode) != e.action_mode {
-                return Err(Failure::Input(format!(
+                return Err(TrainError::Input(format!(
                     "--data: {} is in {}, others in {}; a model predicts one action mode (train \
                      RLBench's ee_pose and the real tasks' ee_delta data apart)",
                     e.dir,
@@ -164,7 +175,7 @@ fn load_data(dirs: &[PathBuf]) -> Result<(Vec<Episode>, ActionMode, usize), Fail
                 )));
             }
             let path = dir.join(&e.dir);
-            let steps = read_steps(&path).map_err(|e| Failure::Input(format!("--data: {e}")))?;
+            let steps = read_steps(&path).map_err(|e| TrainError::Input(format!("--data: {e}")))?;
             if !steps.is_empty() {
                 episodes.push(Episode {
                     dir: path,
@@ -174,7 +185,7 @@ fn load_data(dirs: &[PathBuf]) -> Result<(Vec<Episode>, ActionMode, usize), Fail
             }
         }
     }
-    let mode = mode.ok_or_else(|| Failure::Input("--data: no episodes".into()))?;
+    let mode = mode.ok_or_else(|| TrainError::Input("--data: no episodes".into()))?;
     Ok((episodes, mode, image_size))
 }
 
@@ -220,7 +231,7 @@ struct Sampler<'a> {
 
 impl Sampler<'_> {
     /// A front frame's RGB bytes, shared with the cache rather than copied.
-    fn frame(&mut self, episode: usize, step: usize) -> Result<Rc<Vec<u8>>, Failure> {
+    fn frame(&mut self, episode: usize, step: usize) -> Result<Rc<Vec<u8>>, TrainError> {
         let path = self.episodes[episode]
             .dir
             .join("front")
@@ -228,10 +239,10 @@ impl Sampler<'_> {
         if let Some(rgb) = self.cache.get(&path) {
             return Ok(Rc::clone(rgb));
         }
-        let (w, h, rgb) = crate::render::image::read_rgb(&path)
-            .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
+        let (w, h, rgb) = results::png::read_rgb(&path)
+            .map_err(|e| TrainError::Input(format!("{}: {e}", path.display())))?;
         if w as usize != self.side || h as usize != self.side {
-            return Err(Failure::Input(format!(
+            return Err(TrainError::Input(format!(
                 "{}: {w}x{h}, expected {}px",
                 path.display(),
                 self.side
@@ -254,7 +265,7 @@ impl Sampler<'_> {
         window: usize,
         rng: &mut ChaCha8Rng,
         device: &Device,
-    ) -> Result<Tensor<4>, Failure> {
+    ) -> Result<Tensor<4>, TrainError> {
         let side = self.side;
         let window = window.min(side);
         let mut pixels = Vec::with_capacity(count * 3 * window * window);
@@ -277,7 +288,7 @@ impl Sampler<'_> {
     }
 
     /// Encodes every front frame once with the (now frozen) autoencoder's mean.
-    fn cache_latents(&mut self, mind: &Mind) -> Result<(), Failure> {
+    fn cache_latents(&mut self, mind: &Mind) -> Result<(), TrainError> {
         let side = self.side;
         let all: Vec<(usize, usize)> = self.index.clone();
         // Inference only: off the autodiff graph.
@@ -294,7 +305,7 @@ impl Sampler<'_> {
             let [_, c, h, w] = latents.dims();
             self.latent_shape = [c, h, w];
             let size = c * h * w;
-            let values = policy::mind::layers::to_vec(latents);
+            let values = crate::layers::to_vec(latents);
             for (i, key) in group.iter().enumerate() {
                 self.latents
                     .insert(*key, values[i * size..(i + 1) * size].to_vec());
@@ -311,7 +322,7 @@ impl Sampler<'_> {
         source: Option<ClipSource>,
         rng: &mut ChaCha8Rng,
         device: &Device,
-    ) -> Result<Batch, Failure> {
+    ) -> Result<Batch, TrainError> {
         let (side, frames, chunk) = (self.side, self.frames, self.chunk);
         let dim = self.space.dim();
         let (mut pixels, mut states, mut actions, mut instructions) =
@@ -412,26 +423,26 @@ fn learning_rate(args: &TrainArgs, step: usize) -> f64 {
 /// `stage`: 1 for the autoencoder alone, 2 for co-training; `step` counts within the stage.
 const LOG_HEADER: &str = "step,lr,total,video,action,align,reconstruction,kl,samples_per_s,stage";
 
-pub fn train(args: TrainArgs) -> Result<(), Failure> {
+pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     if args.steps == 0 || args.batch == 0 {
-        return Err(Failure::Input(
+        return Err(TrainError::Input(
             "--steps and --batch must be at least 1".into(),
         ));
     }
     if args.lambda_action <= 0.0 {
-        return Err(Failure::Input(
+        return Err(TrainError::Input(
             "--lambda-action must be positive: the policy is the point".into(),
         ));
     }
     let (episodes, mode, side) = load_data(&args.data)?;
     let mut config = MindConfig::preset(&args.config, mode).ok_or_else(|| {
-        Failure::Input(format!(
+        TrainError::Input(format!(
             "--config '{}': the presets are tiny, small, base",
             args.config
         ))
     })?;
     if side != config.image_size {
-        return Err(Failure::Input(format!(
+        return Err(TrainError::Input(format!(
             "--data: {side}px frames; the {} preset takes {}px (collect with --image-size {})",
             config.name, config.image_size, config.image_size
         )));
@@ -463,20 +474,20 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         .init();
     let (mut mind, mut state) = if args.resume {
         let text = std::fs::read_to_string(&state_path)
-            .map_err(|e| Failure::Input(format!("--resume: {}: {e}", state_path.display())))?;
+            .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
         let state: TrainState = serde_json::from_str(&text)
-            .map_err(|e| Failure::Input(format!("--resume: {}: {e}", state_path.display())))?;
+            .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
         let mind = Mind::load_on(&args.out, device.clone())
-            .map_err(|e| Failure::Input(format!("--resume: {e}")))?;
+            .map_err(|e| TrainError::Input(format!("--resume: {e}")))?;
         optimizer = optimizer.load(&optimizer_path).map_err(|e| {
-            Failure::Input(format!("--resume: {}: {e:?}", optimizer_path.display()))
+            TrainError::Input(format!("--resume: {}: {e:?}", optimizer_path.display()))
         })?;
         (mind, state)
     } else {
         std::fs::create_dir_all(&args.out)
-            .map_err(|e| Failure::Input(format!("--out {}: {e}", args.out.display())))?;
+            .map_err(|e| TrainError::Input(format!("--out {}: {e}", args.out.display())))?;
         std::fs::write(&log_path, format!("{LOG_HEADER}\n"))
-            .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))?;
+            .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))?;
         // The checkpoint names the demonstrations it learnt from.
         for (i, dir) in args.data.iter().enumerate() {
             let name = match args.data.len() {
@@ -484,11 +495,11 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
                 _ => format!("data_manifest_{i}.json"),
             };
             std::fs::copy(dir.join("manifest.json"), args.out.join(&name)).map_err(|e| {
-                Failure::Input(format!("{}: {e}", dir.join("manifest.json").display()))
+                TrainError::Input(format!("{}: {e}", dir.join("manifest.json").display()))
             })?;
         }
         let mut mind = Mind::random_init_on(config.clone(), args.seed, device.clone())
-            .map_err(|e| Failure::Input(e.to_string()))?;
+            .map_err(|e| TrainError::Input(e.to_string()))?;
         mind.random_init = false;
         (
             mind,
@@ -535,7 +546,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
     let mut log = std::fs::OpenOptions::new()
         .append(true)
         .open(&log_path)
-        .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))?;
+        .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))?;
     let mut write_log = |step: usize, lr: f64, v: &LossValues, rate: f64, stage: u8| {
         writeln!(
             log,
@@ -543,7 +554,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
             v.total, v.video, v.action, v.align, v.reconstruction, v.kl
         )
         .and_then(|_| log.flush())
-        .map_err(|e| Failure::Input(format!("{}: {e}", log_path.display())))
+        .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))
     };
     let two_stage = weights.use_video && args.autoencoder_steps > 0;
     // Every step's randomness from (seed, stage, step): a resumed run continues the same sequence.
@@ -606,7 +617,7 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
         let batch = sampler.batch(args.batch, source, &mut rng, &device)?;
         let (loss, values): (_, LossValues) = losses(&mind, &batch, &weights, &mut rng);
         if !values.total.is_finite() {
-            return Err(Failure::Negative(format!(
+            return Err(TrainError::Negative(format!(
                 "the loss became {} at step {}; try a lower --lr (the last checkpoint is in {})",
                 values.total,
                 state.step,
@@ -647,17 +658,17 @@ pub fn train(args: TrainArgs) -> Result<(), Failure> {
 
 fn save(
     mind: &Mind,
-    optimizer: &policy::burn::optim::ModuleOptimizer,
+    optimizer: &burn::optim::ModuleOptimizer,
     state: &TrainState,
     out: &Path,
-) -> Result<(), Failure> {
-    mind.save(out).map_err(|e| Failure::Input(e.to_string()))?;
+) -> Result<(), TrainError> {
+    mind.save(out).map_err(|e| TrainError::Input(e.to_string()))?;
     optimizer
         .save(out.join("optimizer.bpk"))
-        .map_err(|e| Failure::Input(format!("{}: {e:?}", out.join("optimizer.bpk").display())))?;
+        .map_err(|e| TrainError::Input(format!("{}: {e:?}", out.join("optimizer.bpk").display())))?;
     let json = serde_json::to_string_pretty(state).expect("serialisable");
     std::fs::write(out.join("train_state.json"), json + "\n")
-        .map_err(|e| Failure::Input(format!("{}: {e}", out.display())))?;
+        .map_err(|e| TrainError::Input(format!("{}: {e}", out.display())))?;
     crate::train_plot::plot(&out.join("train_log.csv"), &out.join("train_loss.png"))
-        .map_err(|e| Failure::Input(format!("{}: {e}", out.join("train_loss.png").display())))
+        .map_err(|e| TrainError::Input(format!("{}: {e}", out.join("train_loss.png").display())))
 }

@@ -20,6 +20,7 @@ use std::time::Instant;
 
 use clap::Args;
 use policy::remote::codec::{decode, decode_array, encode, f32_array, get};
+use mind::policy::{MindPolicy, Weights};
 use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
 use rmpv::Value;
 use tungstenite::protocol::frame::coding::CloseCode;
@@ -46,9 +47,10 @@ pub struct ServeArgs {
     /// The preset --random-init builds.
     #[arg(long, default_value = "tiny")]
     pub mind_config: String,
-    /// The action mode MinD acts in (a checkpoint's own by default).
-    #[arg(long, default_value = "ee_delta")]
-    pub action_mode: String,
+    /// The action mode MinD acts in [default: the checkpoint's own; ee_delta for a checkpoint
+    /// with a model per mode (the shipped one) and for random weights].
+    #[arg(long)]
+    pub action_mode: Option<String>,
     /// Stop after this many connections (for tests) [default: serve forever].
     #[arg(long)]
     pub connections: Option<usize>,
@@ -134,7 +136,7 @@ fn robot_state(value: &Value) -> Result<RobotState, String> {
 
 struct Session {
     /// MinD's instance; none for the expert, which answers from the task's plan.
-    policy: Option<Box<dyn Policy>>,
+    policy: Option<MindPolicy>,
     mode: ActionMode,
     episode: Option<(String, u64)>,
     step: usize,
@@ -164,7 +166,7 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
         let task_name = string(obs, "episode/task").ok_or("the expert needs `episode/task`")?;
         let seed = number(obs, "episode/seed").ok_or("the expert needs `episode/seed`")?;
         let variation = number(obs, "episode/variation").unwrap_or(0) as usize;
-        let task = crate::list_cmd::find_task(&task_name).map_err(|e| e.to_string())?;
+        let task = tasks::lookup(&task_name).map_err(crate::failure::Failure::Input).map_err(|e| e.to_string())?;
         let episode = tasks::episode(task.as_ref(), variation, seed)?;
         let rows: Vec<Vec<f64>> = episode.expert.iter().map(|k| k.action().to_vec()).collect();
         return Ok(chunk_value(&rows, started));
@@ -205,8 +207,11 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
         images,
         state: robot_state(obs)?,
     };
-    // MinD plans a chunk on the first call and runs it open-loop: its executed part is the answer.
-    let horizon = 8;
+    // MinD plans a chunk and runs its first `hidiff.execute_steps` open-loop: that part is the
+    // answer.
+    let horizon = policy
+        .model()
+        .map_or(1, |m| m.config.hidiff.execute_steps);
     let mut rows = Vec::new();
     for i in 0..horizon {
         observation.step = session.step + i;
@@ -214,6 +219,58 @@ fn infer(args: &ServeArgs, session: &mut Session, obs: &Value) -> Result<Value, 
     }
     session.step += horizon;
     Ok(chunk_value(&rows, started))
+}
+
+/// A connection's policy and action mode: the expert answers from the task's plan in `infer`,
+/// MinD through its policy, in `--action-mode` or its checkpoint's own mode.
+fn session(args: &ServeArgs) -> Result<Session, String> {
+    let forced = args
+        .action_mode
+        .as_deref()
+        .map(crate::run::config::parse_action_mode)
+        .transpose()
+        .map_err(|e| e.to_string())?;
+    if args.policy == "expert" {
+        return Ok(Session {
+            policy: None,
+            mode: forced.unwrap_or(ActionMode::EePose),
+            episode: None,
+            step: 0,
+        });
+    }
+    let (weights, own_modes) = match &args.checkpoint {
+        Some(dir) => (Weights::Checkpoint(dir.clone()), checkpoint_modes(dir)?),
+        None if args.random_init => (
+            Weights::RandomInit {
+                preset: args.mind_config.clone(),
+                seed: 0,
+            },
+            Vec::new(),
+        ),
+        None => {
+            let dir = mind::model::shipped_checkpoint();
+            let modes = checkpoint_modes(&dir)?;
+            (Weights::Checkpoint(dir), modes)
+        }
+    };
+    let mode = match (forced, own_modes.as_slice()) {
+        (Some(mode), _) => mode,
+        (None, [only]) => *only,
+        (None, _) => ActionMode::EeDelta,
+    };
+    let policy = MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
+    Ok(Session {
+        policy: Some(policy),
+        mode,
+        episode: None,
+        step: 0,
+    })
+}
+
+/// The action modes of a checkpoint's models.
+fn checkpoint_modes(dir: &std::path::Path) -> Result<Vec<ActionMode>, String> {
+    let models = mind::model::Mind::load_all(dir).map_err(|e| e.to_string())?;
+    Ok(models.iter().map(|m| m.config.actions.mode).collect())
 }
 
 fn handle(args: &ServeArgs, mut stream: TcpStream) -> Result<(), String> {
@@ -227,26 +284,8 @@ fn handle(args: &ServeArgs, mut stream: TcpStream) -> Result<(), String> {
         return Ok(());
     }
     let mut socket = tungstenite::accept(stream).map_err(|e| format!("handshake: {e}"))?;
-    let mode =
-        crate::run::config::parse_action_mode(&args.action_mode).map_err(|e| e.to_string())?;
-    // The expert answers from the task's plan in `infer`; MinD through its policy.
-    let (policy, mode): (Option<Box<dyn Policy>>, ActionMode) = if args.policy == "expert" {
-        (None, ActionMode::EePose)
-    } else {
-        let weights = match &args.checkpoint {
-            Some(dir) => policy::mind::policy::Weights::Checkpoint(dir.clone()),
-            None if args.random_init => policy::mind::policy::Weights::RandomInit {
-                preset: args.mind_config.clone(),
-                seed: 0,
-            },
-            None => {
-                policy::mind::policy::Weights::Checkpoint(policy::mind::model::shipped_checkpoint())
-            }
-        };
-        let mind =
-            policy::mind::policy::MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
-        (Some(Box::new(mind)), mode)
-    };
+    let session = session(args)?;
+    let (policy, mode) = (&session.policy, session.mode);
     let name = policy.as_ref().map_or("expert", |p| p.name()).to_string();
     let metadata = Value::Map(vec![
         (Value::String("policy".into()), Value::String(name.into())),
@@ -262,12 +301,7 @@ fn handle(args: &ServeArgs, mut stream: TcpStream) -> Result<(), String> {
     socket
         .send(Message::Binary(encode(&metadata).into()))
         .map_err(|e| e.to_string())?;
-    let mut session = Session {
-        policy,
-        mode,
-        episode: None,
-        step: 0,
-    };
+    let mut session = session;
     loop {
         let message = match socket.read() {
             Ok(Message::Binary(bytes)) => bytes,
@@ -299,7 +333,9 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
             args.policy
         )));
     }
-    crate::run::config::parse_action_mode(&args.action_mode)?;
+    if let Some(mode) = &args.action_mode {
+        crate::run::config::parse_action_mode(mode)?;
+    }
     let listener = TcpListener::bind((args.host.as_str(), args.port)).map_err(|e| {
         Failure::Input(format!("cannot listen on {}:{}: {e}", args.host, args.port))
     })?;
@@ -328,4 +364,54 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
         }
     });
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use policy::remote::codec::u8_array;
+
+    fn args(checkpoint: &std::path::Path) -> ServeArgs {
+        ServeArgs {
+            policy: "mind".into(),
+            port: 0,
+            host: "127.0.0.1".into(),
+            checkpoint: Some(checkpoint.to_path_buf()),
+            random_init: false,
+            mind_config: "tiny".into(),
+            action_mode: None,
+            connections: None,
+        }
+    }
+
+    #[test]
+    fn mind_answers_in_its_checkpoints_mode_with_its_execute_steps() {
+        let mut config = mind::config::MindConfig::preset("tiny", ActionMode::EePose).unwrap();
+        config.hidiff.execute_steps = 3;
+        let dir = tempfile::tempdir().unwrap();
+        mind::model::Mind::random_init(config, 1)
+            .unwrap()
+            .save(dir.path())
+            .unwrap();
+        let args = args(dir.path());
+        let mut session = session(&args).unwrap();
+        assert_eq!(session.mode, ActionMode::EePose, "the checkpoint's own mode");
+        let observation = Value::Map(vec![
+            (
+                Value::String("observation/image".into()),
+                u8_array(&vec![100; 128 * 128 * 3], &[128, 128, 3]),
+            ),
+            (
+                Value::String("observation/state".into()),
+                f32_array(&[0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8, 0.04], &[8]),
+            ),
+            (
+                Value::String("prompt".into()),
+                Value::String("close the box".into()),
+            ),
+        ]);
+        let answer = infer(&args, &mut session, &observation).unwrap();
+        let actions = decode_array(get(&answer, "actions").unwrap()).unwrap();
+        assert_eq!(actions.shape, [3, ActionMode::EePose.dim()]);
+    }
 }

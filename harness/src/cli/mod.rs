@@ -1,9 +1,25 @@
-//! The command line: `harness [run] --task T ...` (the default subcommand) and `harness robot ...`.
+//! The command line, one thin file per subcommand (parse, call the engine, print):
+//! `harness [run] --task T ...` (the default subcommand), `harness robot ...`, and the rest.
+
+pub mod bench;
+pub mod checkpoint;
+pub mod collect;
+pub mod compare;
+pub mod list;
+pub mod merge;
+pub mod nightly;
+pub mod render;
+pub mod replay;
+pub mod report;
+pub mod robot;
+pub mod run;
+pub mod serve;
+pub mod train;
 
 use clap::{Parser, Subcommand};
 
 use crate::failure::Failure;
-use crate::robot_cmd::{self, RobotCommand};
+use robot::RobotCommand;
 
 #[derive(Debug, Parser)]
 #[command(
@@ -39,69 +55,69 @@ pub enum Command {
     /// Benchmarks: `bench sim` times the physics, `bench render` the renderer, `bench episode` whole
     /// expert episodes.
     #[command(subcommand)]
-    Bench(crate::bench::BenchCommand),
+    Bench(bench::BenchCommand),
     /// Check that rendering works here: adapter, backend, driver and a test render's time.
-    Doctor(crate::render_cmd::DoctorArgs),
+    Doctor(render::DoctorArgs),
     /// Render a scene's cameras to PNG files (RGB, depth in millimetres, segmentation).
-    Render(crate::render_cmd::RenderArgs),
+    Render(render::RenderArgs),
     /// The tasks: variations, instructions, success conditions and step limits.
-    List(crate::list_cmd::ListArgs),
+    List(list::ListArgs),
     /// Expert demonstrations for training: per-step frames, robot state, actions in every action
     /// mode and keyframe flags, one folder per episode.
-    Collect(crate::collect::CollectArgs),
+    Collect(collect::CollectArgs),
     /// Co-train MinD on collected demonstrations (video, action and alignment losses), with a
     /// loss log, a plot, checkpoints and --resume.
-    Train(crate::train::TrainArgs),
+    Train(mind::training::TrainArgs),
     /// What a MinD checkpoint holds (models, action modes, sizes, provenance, hash); --export
     /// writes a copy for shipping with f16 weights.
-    Checkpoint(crate::checkpoint_cmd::CheckpointArgs),
+    Checkpoint(checkpoint::CheckpointArgs),
     /// Serve this project's policies (mind, expert) over openpi's websocket protocol, for Python
     /// clients such as openpi-client's WebsocketClientPolicy.
-    Serve(crate::serve::ServeArgs),
+    Serve(serve::ServeArgs),
     /// Compare two runs per task: exact McNemar on flipped seeds (or Fisher), Holm across tasks,
     /// speed regressions; exit 1 on a regression.
-    Compare(crate::compare_cmd::CompareArgs),
+    Compare(compare::CompareArgs),
     /// The nightly regression job: re-run a committed baseline's experiment, compare, write the
     /// comparison and a Bencher (BMF) file; exit 1 on a regression. --update writes a baseline.
-    Nightly(crate::nightly::NightlyArgs),
+    Nightly(nightly::NightlyArgs),
     /// Join the shards (or resumed parts) of one run into one run folder.
-    Merge(crate::run::merge::MergeArgs),
+    Merge(merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
-    Replay(crate::replay_cmd::ReplayArgs),
+    Replay(replay::ReplayArgs),
     /// A self-contained HTML page for a run folder: success per task with intervals, speed, and
     /// every episode with its recording and video.
-    Report(crate::report_cmd::ReportArgs),
+    Report(report::ReportArgs),
 }
 
-pub use crate::run::config::RunArgs;
+pub use crate::run::args::RunArgs;
 
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
-        Some(Command::Robot(command)) => robot_cmd::run(command),
-        Some(Command::Bench(command)) => crate::bench::run(command),
-        Some(Command::Doctor(args)) => crate::render_cmd::doctor(args),
-        Some(Command::Render(args)) => crate::render_cmd::render(args),
-        Some(Command::List(args)) => crate::list_cmd::list(args),
-        Some(Command::Run(args)) => crate::run::evaluate(*args),
-        Some(Command::Merge(args)) => crate::run::merge::merge(args),
-        Some(Command::Collect(args)) => crate::collect::collect(args),
-        Some(Command::Train(args)) => crate::train::train(args),
-        Some(Command::Serve(args)) => crate::serve::serve(args),
-        Some(Command::Checkpoint(args)) => crate::checkpoint_cmd::checkpoint(args),
-        Some(Command::Nightly(args)) => match crate::nightly::nightly(args)? {
+        Some(Command::Robot(command)) => robot::run(command),
+        Some(Command::Bench(command)) => bench::run(command),
+        Some(Command::Doctor(args)) => render::doctor(args),
+        Some(Command::Render(args)) => render::render(args),
+        Some(Command::List(args)) => list::list(args),
+        Some(Command::Run(args)) => run::run(*args),
+        Some(Command::Merge(args)) => merge::merge(args),
+        Some(Command::Collect(args)) => collect::collect(args),
+        Some(Command::Train(args)) => train::train(args),
+        Some(Command::Serve(args)) => serve::serve(args),
+        Some(Command::Checkpoint(args)) => checkpoint::checkpoint(args),
+        Some(Command::Nightly(args)) => match nightly::nightly(args)? {
             true => Err(Failure::Negative(
                 "regression against the baseline (see the comparison above)".into(),
             )),
             false => Ok(()),
         },
-        Some(Command::Compare(args)) => match crate::compare_cmd::compare_runs(&args)? {
+        Some(Command::Compare(args)) => match compare::compare_runs(&args)? {
             true => Err(Failure::Negative(
                 "regression: the current run is worse than the base (see above)".into(),
             )),
             false => Ok(()),
         },
-        Some(Command::Replay(args)) => crate::replay_cmd::replay(args),
-        Some(Command::Report(args)) => crate::report_cmd::report(args),
-        None => crate::run::evaluate(cli.run),
+        Some(Command::Replay(args)) => replay::replay(args),
+        Some(Command::Report(args)) => report::report(args),
+        None => run::run(cli.run),
     }
 }

@@ -2,9 +2,9 @@
 //! episodes that are a pure function of their seed. (The schedules' endpoints, zero terminal SNR
 //! and DDIM with an oracle denoiser are tested in `policy/src/mind/schedule.rs`.)
 
-use policy::mind::config::MindConfig;
-use policy::mind::model::Mind;
-use policy::mind::policy::{Intervention, MindPolicy, Weights};
+use mind::config::MindConfig;
+use mind::model::Mind;
+use mind::policy::{Intervention, MindPolicy, Weights};
 use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
 use robots::random::{ChaCha8Rng, SeedableRng};
 
@@ -85,7 +85,7 @@ fn the_code_variants_have_their_shapes_too() {
     let mut config = MindConfig::preset("tiny", ActionMode::JointVelocity).unwrap();
     config.matcher.query_tokens = false;
     config.dit.separate_gripper_head = false;
-    config.lodiff.readout = policy::mind::config::Readout::RawV;
+    config.lodiff.readout = mind::config::Readout::RawV;
     config.lodiff.timestep = 900;
     config.text_input = false;
     let mind = Mind::random_init(config, 2).unwrap();
@@ -155,8 +155,8 @@ fn save_then_load_reproduces_outputs_bitwise() {
     // A checkpoint whose weights do not fit its config is refused with the file named.
     let mut other = mind.config.clone();
     other.dit.depth += 1;
-    let file = policy::mind::model::CheckpointFile {
-        format: policy::mind::model::CHECKPOINT_FORMAT.into(),
+    let file = mind::model::CheckpointFile {
+        format: mind::model::CHECKPOINT_FORMAT.into(),
         config: other,
         provenance: "test".into(),
     };
@@ -171,7 +171,7 @@ fn save_then_load_reproduces_outputs_bitwise() {
 
 #[test]
 fn half_precision_checkpoint_is_half_the_size_and_close() {
-    use policy::mind::model::WeightsDtype;
+    use mind::model::WeightsDtype;
     let mind = tiny(ActionMode::EeDelta);
     let (full, half) = (tempfile::tempdir().unwrap(), tempfile::tempdir().unwrap());
     mind.save(full.path()).unwrap();
@@ -378,4 +378,27 @@ fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
     let notes = policy.notes();
     assert!(notes.contains("lodiff_calls=0 hidiff_calls=2"), "{notes}");
     assert_eq!(run(&mut policy, 1), a, "other images, the same actions");
+}
+
+#[test]
+fn an_action_only_model_reads_no_camera_and_acts_without_one() {
+    let mut config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
+    config.video_pathway = false;
+    let dir = tempfile::tempdir().unwrap();
+    Mind::random_init(config, 3)
+        .unwrap()
+        .save(dir.path())
+        .unwrap();
+    let mut policy = MindPolicy::new(Weights::Checkpoint(dir.path().to_path_buf()), None).unwrap();
+    assert!(!policy.uses_images(), "the engine would render for nothing");
+    policy.reset(&start(9)).unwrap();
+    let observation = Observation {
+        step: 0,
+        time: 0.0,
+        instruction: "close the box".into(),
+        images: Vec::new(),
+        state: state(),
+    };
+    let action = policy.act(&observation).expect("no camera is needed");
+    assert_eq!(action.len(), ActionMode::EeDelta.dim());
 }

@@ -31,42 +31,14 @@ struct VariationListing {
     success: Vec<String>,
 }
 
-/// A task by name, or an error that lists the known ones.
+/// A task by name, or an input error that lists the known ones.
 pub fn find_task(name: &str) -> Result<Box<dyn tasks::Task>, Failure> {
-    tasks::find(name).ok_or_else(|| {
-        let known: Vec<&str> = tasks::all().iter().map(|t| t.name()).collect();
-        Failure::Input(format!(
-            "unknown task '{name}'; the tasks are {}",
-            known.join(", ")
-        ))
-    })
+    tasks::lookup(name).map_err(Failure::Input)
 }
 
-/// A variation of `task` by index or name, or an error that lists them.
+/// A variation of `task` by index or name, or an input error that lists them.
 pub fn find_variation(task: &dyn tasks::Task, variation: &str) -> Result<usize, Failure> {
-    let names: Vec<String> = (0..task.variations())
-        .map(|v| task.variation_name(v))
-        .collect();
-    if let Some(v) = names.iter().position(|n| n == variation) {
-        return Ok(v);
-    }
-    match variation.parse::<usize>() {
-        Ok(v) if v < names.len() => Ok(v),
-        _ => Err(Failure::Input(format!(
-            "{} has no variation '{variation}'; its variations are {}",
-            task.name(),
-            names
-                .iter()
-                .enumerate()
-                .map(|(i, n)| if *n == i.to_string() {
-                    n.clone()
-                } else {
-                    format!("{i} ({n})")
-                })
-                .collect::<Vec<_>>()
-                .join(", ")
-        ))),
-    }
+    tasks::find_variation(task, variation).map_err(Failure::Input)
 }
 
 pub fn list(args: ListArgs) -> Result<(), Failure> {

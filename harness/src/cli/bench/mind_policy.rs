@@ -6,8 +6,8 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use clap::Args;
-use policy::mind::config::{MindConfig, PRESETS};
-use policy::mind::model::Mind;
+use mind::config::{MindConfig, PRESETS};
+use mind::model::Mind;
 use policy::{ActionMode, Image, RobotState};
 use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::Serialize;

@@ -50,7 +50,7 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
     if !args.verify {
         return Ok(());
     }
-    let task = crate::list_cmd::find_task(&get("task")?)?;
+    let task = crate::cli::list::find_task(&get("task")?)?;
     let number = |key: &str| -> Result<u64, Failure> {
         get(key)?
             .parse()
@@ -68,7 +68,7 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
         grasp,
         ..SimConfig::default()
     };
-    let mut world = crate::episode::start(&episode, config)
+    let mut world = crate::engine::start_world(&episode, config)
         .map_err(|e| Failure::Negative(format!("the episode does not start: {e}")))?;
     if recorded.state_hashes.len() != recorded.actions.len() {
         return Err(Failure::Input(format!(

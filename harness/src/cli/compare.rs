@@ -32,19 +32,8 @@ pub struct CompareArgs {
 }
 
 /// A run folder's episodes (or an episodes.csv file itself).
-pub fn read_run(path: &Path) -> Result<Vec<EpisodeRecord>, Failure> {
-    let file = if path.is_dir() {
-        path.join("episodes.csv")
-    } else {
-        path.to_path_buf()
-    };
-    let (records, _) = results::episodes_csv::read(&file).map_err(|e| {
-        Failure::Input(format!(
-            "{}: {e} (give a run folder with episodes.csv)",
-            file.display()
-        ))
-    })?;
-    Ok(records)
+fn read_run(path: &Path) -> Result<Vec<EpisodeRecord>, Failure> {
+    results::episodes_csv::read_run(path).map_err(Failure::Input)
 }
 
 /// Whether the comparison found a regression (the caller exits 1).

@@ -17,9 +17,9 @@ use serde::{Deserialize, Serialize};
 use super::config::MindConfig;
 use super::model::{Latent, Mind, MindError};
 use super::text::TextFeatures;
-use crate::action::ActionMode;
-use crate::observation::{Observation, RobotState};
-use crate::policy::{EpisodeStart, Policy, PolicyError};
+use policy::action::ActionMode;
+use policy::observation::{Observation, RobotState};
+use policy::policy::{EpisodeStart, Policy, PolicyError};
 
 /// A causal intervention (Appendix F), one per run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -199,6 +199,11 @@ impl MindPolicy {
     fn refresh_latent(&mut self, observation: &Observation) -> Result<(), PolicyError> {
         let mind = &self.models[self.active];
         let episode = self.episode.as_mut().expect("reset before act");
+        // Without the video pathway (the action-only ablation) there is no image to read.
+        if !mind.config.video_pathway {
+            episode.tokens = Some((mind.blank_video_tokens(), observation.step));
+            return Ok(());
+        }
         let camera = &mind.config.camera;
         let image = observation
             .images
@@ -210,10 +215,6 @@ impl MindPolicy {
                 ))
             })?;
         let started = Instant::now();
-        if !mind.config.video_pathway {
-            episode.tokens = Some((mind.blank_video_tokens(), observation.step));
-            return Ok(());
-        }
         let first = mind
             .encode_image(image)
             .map_err(|e| PolicyError::Failed(e.to_string()))?;
@@ -263,6 +264,12 @@ impl MindPolicy {
 impl Policy for MindPolicy {
     fn name(&self) -> &str {
         &self.label
+    }
+
+    /// Only a model with the video pathway reads a camera (random weights are built at reset
+    /// with it).
+    fn uses_images(&self) -> bool {
+        self.models.is_empty() || self.models.iter().any(|m| m.config.video_pathway)
     }
 
     fn reset(&mut self, start: &EpisodeStart) -> Result<(), PolicyError> {

@@ -166,11 +166,11 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     }
     let world = match &args.task {
         Some(name) => {
-            let task = crate::list_cmd::find_task(name)?;
-            let variation = crate::list_cmd::find_variation(task.as_ref(), &args.variation)?;
+            let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
+            let variation = crate::cli::list::find_variation(task.as_ref(), &args.variation)?;
             let episode =
                 tasks::episode(task.as_ref(), variation, args.seed).map_err(Failure::Input)?;
-            crate::episode::start(&episode, SimConfig::default())
+            crate::engine::start_world(&episode, SimConfig::default())
                 .map_err(|e| Failure::Negative(e.to_string()))?
         }
         None => World::new(&args.scene.scene(), SimConfig::default())
@@ -210,16 +210,16 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     for frame in &frames {
         let name = &frame.camera.name;
         let path = |kind: &str| args.out.join(format!("{name}_{kind}.png"));
-        render::image::write_rgb(&path("rgb"), w, h, frame.rgb.as_deref().unwrap_or_default())
+        results::png::write_rgb(&path("rgb"), w, h, frame.rgb.as_deref().unwrap_or_default())
             .map_err(input)?;
-        render::image::write_depth_mm(
+        results::png::write_depth_mm(
             &path("depth"),
             w,
             h,
             frame.depth.as_deref().unwrap_or_default(),
         )
         .map_err(input)?;
-        render::image::write_segmentation(
+        results::png::write_segmentation(
             &path("segmentation"),
             w,
             h,

@@ -1,6 +1,7 @@
-//! `harness collect`: expert demonstrations for training, one folder per episode, written as each
-//! finishes, so that a dataset trains without being loaded into memory and a killed collection keeps
-//! every finished episode.
+//! The demonstration dataset format (`harness-demos/1`): `harness collect` writes it, `harness
+//! train` reads it, an exporter converts it. One folder per episode, written as each finishes, so
+//! that a dataset trains without being loaded into memory and a killed collection keeps every
+//! finished episode.
 //!
 //! ```text
 //! DIR/manifest.json                 format "harness-demos/1": settings and the finished episodes
@@ -23,41 +24,12 @@ use std::fs::File;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-use clap::Args;
 use nalgebra::{Quaternion, UnitQuaternion};
-use policy::{ActionMode, Observation, RobotState};
 use serde::{Deserialize, Serialize};
 
-use crate::failure::Failure;
-use crate::render::image::rgb_png;
-use crate::rollout::{episode_start, rollout_recorded, Recording, RolloutConfig};
-use crate::sim::SimConfig;
+use crate::{ActionMode, Observation, RobotState};
 
 pub const FORMAT: &str = "harness-demos/1";
-
-#[derive(Debug, Args)]
-pub struct CollectArgs {
-    /// Task to collect (repeatable): a name from `harness list`, or `all`, `rlbench`, `real`.
-    #[arg(long = "task", value_name = "TASK", required = true)]
-    pub tasks: Vec<String>,
-    /// Successful demonstrations per task (the paper uses 100); variations take turns.
-    #[arg(long, default_value_t = 100)]
-    pub episodes: usize,
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    /// Base seed; demonstration seeds are drawn apart from evaluation seeds.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// The action mode the expert acts in [default: the task's own: ee_pose (keyframes) for
-    /// RLBench, ee_delta for the real-world tasks, as the paper trains].
-    #[arg(long)]
-    pub action_mode: Option<String>,
-    /// Cameras saved each step, comma-separated.
-    #[arg(long, default_value = "front,wrist")]
-    pub cameras: String,
-    #[arg(long, default_value_t = 128)]
-    pub image_size: u32,
-}
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct DemoEpisode {
@@ -167,12 +139,12 @@ impl DemoWriter {
                 .dir
                 .join(&image.camera)
                 .join(format!("{:06}.png", observation.step));
-            let png = rgb_png(image.width, image.height, &image.rgb).map_err(|e| io(&path, e))?;
+            let png = results::png::rgb_png(image.width, image.height, &image.rgb).map_err(|e| io(&path, e))?;
             std::fs::write(&path, png).map_err(|e| io(&path, e))?;
         }
         let before = &observation.state;
         let gripper = *action.last().unwrap_or(&1.0);
-        let open = policy::action::gripper_open(gripper);
+        let open = crate::action::gripper_open(gripper);
         let duration = (control_periods.max(1)) as f64 * self.control_dt;
         let delta: Vec<f64> = (0..7)
             .map(|i| after.joint_command[i] - before.joint_command[i])
@@ -253,128 +225,11 @@ pub fn read_steps(dir: &Path) -> Result<Vec<DemoStep>, String> {
         .collect()
 }
 
-fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), Failure> {
+/// Writes a dataset's manifest atomically (a kill leaves the previous one whole).
+pub fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), std::io::Error> {
     let path = dir.join("manifest.json");
     let partial = dir.join("manifest.json.partial");
     let json = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
-    std::fs::write(&partial, json + "\n")
-        .and_then(|_| std::fs::rename(&partial, &path))
-        .map_err(|e| Failure::Input(format!("cannot write {}: {e}", path.display())))
+    std::fs::write(&partial, json + "\n").and_then(|_| std::fs::rename(&partial, &path))
 }
 
-pub fn collect(args: CollectArgs) -> Result<(), Failure> {
-    let tasks = crate::run::config::expand_tasks(&args.tasks)?;
-    if args.episodes == 0 {
-        return Err(Failure::Input("--episodes must be at least 1".into()));
-    }
-    let forced_mode = args
-        .action_mode
-        .as_deref()
-        .map(crate::run::config::parse_action_mode)
-        .transpose()?;
-    let cameras = crate::run::config::parse_cameras(&args.cameras);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| Failure::Input(format!("--out {}: {e}", args.out.display())))?;
-    let sim = SimConfig::default();
-    let mut manifest = Manifest {
-        format: FORMAT.into(),
-        cameras: cameras.clone(),
-        image_size: args.image_size,
-        control_dt: sim.control_dt(),
-        harness_version: env!("CARGO_PKG_VERSION").into(),
-        episodes: Vec::new(),
-    };
-    let gpu = crate::render::gpu::open(None).map_err(|e| {
-        Failure::Negative(format!(
-            "cannot render the cameras ({e}); install a GPU driver or Mesa"
-        ))
-    })?;
-    let mut renderer = crate::render::Renderer::new(gpu);
-    let mut expert = policy::expert::Expert::new();
-    for name in &tasks {
-        let task = crate::list_cmd::find_task(name)?;
-        let mode = forced_mode.unwrap_or_else(|| task.default_action_mode());
-        let (mut kept, mut failed, mut attempt) = (0usize, 0usize, 0usize);
-        while kept < args.episodes {
-            if attempt >= 3 * args.episodes + 10 {
-                return Err(Failure::Negative(format!(
-                    "{name}: the expert failed {failed} of {attempt} demonstrations in {}",
-                    mode.name()
-                )));
-            }
-            let variation = attempt % task.variations();
-            // Demonstration seeds come from another stream than evaluation seeds (run 1000+).
-            let seed = crate::run::plan::episode_seed(args.seed, name, variation, 1000, attempt);
-            attempt += 1;
-            let episode = tasks::episode(task.as_ref(), variation, seed).map_err(Failure::Input)?;
-            let config = RolloutConfig {
-                action_mode: mode,
-                max_steps: task.step_limit(mode),
-                cameras: cameras.clone(),
-                image_size: args.image_size,
-                sim: sim.clone(),
-                continue_after_success: false,
-                force_render: true,
-            };
-            let start = episode_start(task.as_ref(), variation, seed, &episode, &config);
-            let suffix = if task.variations() > 1 {
-                format!("-{}", task.variation_name(variation))
-            } else {
-                String::new()
-            };
-            let dir_name = format!("{name}{suffix}-e{kept:03}");
-            let dir = args.out.join(&dir_name);
-            let recording = Recording {
-                demo: Some(dir.clone()),
-                ..Recording::default()
-            };
-            let result = rollout_recorded(
-                &episode,
-                &start,
-                &mut expert,
-                Some(&mut renderer),
-                &config,
-                &recording,
-            );
-            if !result.success_once {
-                failed += 1;
-                let _ = std::fs::remove_dir_all(&dir);
-                tracing::warn!(
-                    "{name} seed {seed}: the expert did not succeed ({:?}); drawing another seed",
-                    result.error
-                );
-                continue;
-            }
-            let record = DemoEpisode {
-                dir: dir_name,
-                task: name.clone(),
-                variation,
-                variation_name: task.variation_name(variation),
-                seed,
-                instruction: episode.instruction.clone(),
-                action_mode: mode,
-                steps: result.steps,
-                success: true,
-            };
-            let json = serde_json::to_string_pretty(&record).expect("serialisable");
-            std::fs::write(dir.join("episode.json"), json + "\n")
-                .map_err(|e| Failure::Input(format!("{}: {e}", dir.display())))?;
-            manifest.episodes.push(record);
-            write_manifest(&args.out, &manifest)?;
-            kept += 1;
-            eprintln!(
-                "[{name} {kept}/{}] seed {seed}: {} actions",
-                args.episodes, result.steps
-            );
-        }
-    }
-    let steps: usize = manifest.episodes.iter().map(|e| e.steps).sum();
-    println!(
-        "{} demonstrations ({steps} actions, {} cameras at {}px) in {}",
-        manifest.episodes.len(),
-        cameras.len(),
-        args.image_size,
-        args.out.display()
-    );
-    Ok(())
-}

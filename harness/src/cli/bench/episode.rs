@@ -7,9 +7,9 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::failure::Failure;
+use crate::engine::{episode_start, EpisodeConfig, Env};
 use crate::render::Renderer;
-use crate::rollout::{episode_start, rollout, RolloutConfig};
-use crate::sim::SimConfig;
+use crate::rollout::rollout;
 
 #[derive(Debug, Args)]
 pub struct EpisodeBenchArgs {
@@ -69,7 +69,7 @@ pub fn bench_episode(args: &EpisodeBenchArgs) -> Result<(), Failure> {
     };
     let names = crate::run::config::expand_tasks(&names)?;
     let cameras = crate::run::config::parse_cameras(&args.cameras);
-    let mut renderer = if cameras.is_empty() {
+    let renderer = if cameras.is_empty() {
         None
     } else {
         let gpu = crate::render::gpu::open(None)
@@ -81,18 +81,17 @@ pub fn bench_episode(args: &EpisodeBenchArgs) -> Result<(), Failure> {
         .map(|r| format!("{} ({})", r.adapter().name, r.adapter().backend));
     let began = Instant::now();
     let mut figures = Vec::new();
+    let mut env = Env::new(EpisodeConfig::for_task(tasks::all()[0].as_ref(), None), renderer);
     for name in &names {
-        let task = crate::list_cmd::find_task(name)?;
+        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
         let mode = task.default_action_mode();
-        let config = RolloutConfig {
-            action_mode: mode,
-            max_steps: task.step_limit(mode),
+        let config = EpisodeConfig {
             cameras: cameras.clone(),
             image_size: args.image_size,
-            sim: SimConfig::default(),
-            continue_after_success: false,
             force_render: true,
+            ..EpisodeConfig::for_task(task.as_ref(), Some(mode))
         };
+        env.reconfigure(config.clone());
         let (mut successes, mut actions, mut sim_time) = (0, 0, 0.0);
         let (mut physics, mut render, mut policy_s) = (0.0, 0.0, 0.0);
         let t = Instant::now();
@@ -105,7 +104,7 @@ pub fn bench_episode(args: &EpisodeBenchArgs) -> Result<(), Failure> {
             }
             let start = episode_start(task.as_ref(), 0, seed, &episode, &config);
             let mut expert = policy::expert::Expert::new();
-            let result = rollout(&episode, &start, &mut expert, renderer.as_mut(), &config);
+            let result = rollout(&mut env, episode, &start, &mut expert, &mut []);
             if let Some(e) = result.error {
                 return Err(Failure::Negative(format!("{name} seed {seed}: {e}")));
             }

@@ -21,7 +21,7 @@ use super::matcher::DiffMatcher;
 use super::schedule::{guided, Prediction, Schedule};
 use super::text::{TextEncoder, TextFeatures};
 use super::unet::Unet;
-use crate::observation::{Image, RobotState};
+use policy::observation::{Image, RobotState};
 
 #[derive(Module, Debug)]
 pub struct MindNet {
@@ -87,9 +87,10 @@ pub const WEIGHTS_FILE: &str = "model.safetensors";
 
 /// The trained checkpoint this repository ships (`tiny`, one model per action mode), which
 /// `--policy mind` runs when no other is given. Its path is fixed at build time: the repository's
-/// `policy/checkpoints/mind-tiny`.
+/// `policy/checkpoints/mind-tiny` (beside this crate, `policy/mind/`).
 pub fn shipped_checkpoint() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("checkpoints/mind-tiny")
+    let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
+    crate_dir.parent().unwrap_or(crate_dir).join("checkpoints/mind-tiny")
 }
 
 /// How a checkpoint stores its weights.

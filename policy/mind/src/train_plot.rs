@@ -84,6 +84,6 @@ pub fn plot(log: &Path, out: &Path) -> std::io::Result<()> {
             }
         }
     }
-    let png = crate::render::image::rgb_png(WIDTH as u32, HEIGHT as u32, &rgb)?;
+    let png = results::png::rgb_png(WIDTH as u32, HEIGHT as u32, &rgb)?;
     std::fs::write(out, png)
 }

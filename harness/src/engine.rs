@@ -1,0 +1,349 @@
+//! The engine API: one task episode at a time, stepped action by action. The episode loop
+//! ([`crate::rollout`]), the CLI and the Python environments are its clients. It never prints,
+//! exits or parses arguments; every failure is an [`EnvError`] naming the part that failed.
+//!
+//! ```no_run
+//! # use harness::engine::{Env, EpisodeConfig};
+//! # fn main() -> Result<(), harness::engine::EnvError> {
+//! let task = tasks::find("close_box").unwrap();
+//! let config = EpisodeConfig::for_task(task.as_ref(), None);
+//! let mut env = Env::new(config, None);
+//! env.reset(task.as_ref(), 0, 7)?;
+//! loop {
+//!     let observation = env.observe()?;
+//!     let action = vec![0.0; env.config().action_mode.dim()]; // a policy's answer
+//!     # let _ = observation;
+//!     if env.step(&action)?.done {
+//!         break;
+//!     }
+//! }
+//! # Ok(()) }
+//! ```
+
+use std::time::Instant;
+
+use policy::{ActionMode, EpisodeStart, Image, Observation};
+use tasks::conditions::{all_hold, progress};
+use tasks::{Episode, Task};
+
+use crate::render::{CameraRequest, Outputs, Renderer};
+use crate::sim::{SimConfig, SimError, World};
+
+/// Control steps RLBench lets a freshly placed scene settle before the first action.
+pub const SETTLE_STEPS: usize = 10;
+
+/// How episodes are run (the same for every episode of an evaluation).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeConfig {
+    pub action_mode: ActionMode,
+    /// Most actions per episode.
+    pub max_steps: usize,
+    /// Cameras rendered into each observation (none: no rendering).
+    pub cameras: Vec<String>,
+    pub image_size: u32,
+    pub sim: SimConfig,
+    /// Keep acting after the first success until the step limit (RLBench ends the episode there).
+    pub continue_after_success: bool,
+    /// Render the cameras even for a policy that reads no images (to time the whole loop).
+    pub force_render: bool,
+}
+
+impl EpisodeConfig {
+    /// A task's own settings: its action mode (or `mode`), its step limit in that mode, no
+    /// cameras, the default simulation.
+    pub fn for_task(task: &dyn Task, mode: Option<ActionMode>) -> EpisodeConfig {
+        let action_mode = mode.unwrap_or_else(|| task.default_action_mode());
+        EpisodeConfig {
+            action_mode,
+            max_steps: task.step_limit(action_mode),
+            cameras: Vec::new(),
+            image_size: 128,
+            sim: SimConfig::default(),
+            continue_after_success: false,
+            force_render: false,
+        }
+    }
+}
+
+/// What went wrong, by part; the message names the input or the body concerned.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum EnvError {
+    /// The task's episode cannot be built (an unknown variation, an unbuildable scene).
+    #[error("task: {0}")]
+    Task(String),
+    #[error("simulation: {0}")]
+    Simulation(String),
+    #[error("renderer: {0}")]
+    Render(String),
+    /// `step` or `observe` before `reset`.
+    #[error("no episode: call reset first")]
+    NoEpisode,
+}
+
+/// What one action did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutcome {
+    /// Actions taken so far in the episode (1 after the first).
+    pub steps: usize,
+    /// The task's success conditions hold now.
+    pub success: bool,
+    /// The task's graded progress (the removed fraction of marks), if it has one.
+    pub progress: Option<f64>,
+    /// The episode is over: success (unless continuing after it) or the step limit.
+    pub done: bool,
+    /// Control periods this action took (many for one `ee_pose` keyframe).
+    pub control_periods: usize,
+}
+
+/// Wall time spent in each part of the episode so far (s).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PartTimes {
+    pub physics: f64,
+    pub render: f64,
+}
+
+struct Active {
+    episode: Episode,
+    start: EpisodeStart,
+    world: World,
+    settled_time: f64,
+    settled_steps: u64,
+    steps: usize,
+    renders: bool,
+}
+
+/// One task episode's world, its cameras and its step counter; reused across episodes (the
+/// renderer is kept).
+pub struct Env {
+    config: EpisodeConfig,
+    renderer: Option<Renderer>,
+    active: Option<Active>,
+    times: PartTimes,
+}
+
+/// The world of an episode, settled as RLBench lets it settle.
+pub fn start_world(episode: &Episode, config: SimConfig) -> Result<World, SimError> {
+    let mut world = World::new(&episode.scene, config)?;
+    for _ in 0..SETTLE_STEPS {
+        world.step_control()?;
+    }
+    Ok(world)
+}
+
+/// What the policy is told at the start of `episode`.
+pub fn episode_start(
+    task: &dyn Task,
+    variation: usize,
+    seed: u64,
+    episode: &Episode,
+    config: &EpisodeConfig,
+) -> EpisodeStart {
+    EpisodeStart {
+        task: task.name().to_string(),
+        variation,
+        seed,
+        instruction: episode.instruction.clone(),
+        action_mode: config.action_mode,
+        control_dt: config.sim.control_dt(),
+        gripper_travel_time: robots::panda::FINGER_OPEN / config.sim.finger_speed,
+        expert_plan: episode.expert.iter().map(|k| k.action()).collect(),
+    }
+}
+
+impl Env {
+    /// An engine for `config`; without a renderer, observations carry no images.
+    pub fn new(config: EpisodeConfig, renderer: Option<Renderer>) -> Env {
+        Env {
+            config,
+            renderer,
+            active: None,
+            times: PartTimes::default(),
+        }
+    }
+
+    pub fn config(&self) -> &EpisodeConfig {
+        &self.config
+    }
+
+    /// New settings for the next episode (ends the current one).
+    pub fn reconfigure(&mut self, config: EpisodeConfig) {
+        self.active = None;
+        self.config = config;
+    }
+
+    /// Starts the episode (task, variation, seed): builds its world, lets it settle and loads it
+    /// into the renderer.
+    pub fn reset(&mut self, task: &dyn Task, variation: usize, seed: u64) -> Result<(), EnvError> {
+        let episode = tasks::episode(task, variation, seed).map_err(EnvError::Task)?;
+        let start = episode_start(task, variation, seed, &episode, &self.config);
+        self.reset_to(episode, start, true)
+    }
+
+    /// Starts an episode already built; `render` false skips the cameras (a policy that reads
+    /// no images).
+    pub fn reset_to(
+        &mut self,
+        episode: Episode,
+        start: EpisodeStart,
+        render: bool,
+    ) -> Result<(), EnvError> {
+        self.active = None;
+        self.times = PartTimes::default();
+        let t = Instant::now();
+        let world = start_world(&episode, self.config.sim.clone())
+            .map_err(|e| EnvError::Simulation(e.to_string()))?;
+        self.times.physics += t.elapsed().as_secs_f64();
+        let renders = render && self.renderer.is_some() && !self.config.cameras.is_empty();
+        if renders {
+            let t = Instant::now();
+            let renderer = self.renderer.as_mut().expect("checked above");
+            renderer
+                .load(&world)
+                .map_err(|e| EnvError::Render(e.to_string()))?;
+            self.times.render += t.elapsed().as_secs_f64();
+        }
+        self.active = Some(Active {
+            settled_time: world.time(),
+            settled_steps: world.physics_steps(),
+            episode,
+            start,
+            world,
+            steps: 0,
+            renders,
+        });
+        Ok(())
+    }
+
+    fn active(&self) -> Result<&Active, EnvError> {
+        self.active.as_ref().ok_or(EnvError::NoEpisode)
+    }
+
+    /// Whether observations carry the configured cameras' images.
+    pub fn renders(&self) -> bool {
+        self.active.as_ref().is_some_and(|a| a.renders)
+    }
+
+    /// The cameras observations carry (none when not rendering).
+    pub fn rendered_cameras(&self) -> &[String] {
+        if self.renders() {
+            &self.config.cameras
+        } else {
+            &[]
+        }
+    }
+
+    /// The robot state and the rendered cameras now.
+    pub fn observe(&mut self) -> Result<Observation, EnvError> {
+        let images = self.render_cameras()?;
+        let a = self.active()?;
+        Ok(Observation {
+            step: a.steps,
+            time: a.world.time() - a.settled_time,
+            instruction: a.start.instruction.clone(),
+            images,
+            state: a.world.robot_state(),
+        })
+    }
+
+    /// The configured cameras' RGB images now (empty when not rendering).
+    pub fn render_cameras(&mut self) -> Result<Vec<Image>, EnvError> {
+        let size = self.config.image_size;
+        let a = self.active.as_ref().ok_or(EnvError::NoEpisode)?;
+        let Some(renderer) = self.renderer.as_mut().filter(|_| a.renders) else {
+            return Ok(Vec::new());
+        };
+        let cameras: Vec<CameraRequest> = self
+            .config
+            .cameras
+            .iter()
+            .map(|name| CameraRequest {
+                name: name.clone(),
+                width: size,
+                height: size,
+            })
+            .collect();
+        let t = Instant::now();
+        let frames = renderer
+            .render(&a.world, &cameras, Outputs::RGB)
+            .map_err(|e| EnvError::Render(e.to_string()))?;
+        self.times.render += t.elapsed().as_secs_f64();
+        Ok(frames
+            .into_iter()
+            .map(|f| Image {
+                camera: f.camera.name,
+                width: size,
+                height: size,
+                rgb: f.rgb.unwrap_or_default(),
+            })
+            .collect())
+    }
+
+    /// Executes one action in the configured mode (sanitised as [`policy::action`] says).
+    pub fn step(&mut self, action: &[f64]) -> Result<StepOutcome, EnvError> {
+        let mode = self.config.action_mode;
+        let (max_steps, continue_after) =
+            (self.config.max_steps, self.config.continue_after_success);
+        let a = self.active.as_mut().ok_or(EnvError::NoEpisode)?;
+        let t = Instant::now();
+        let before = a.world.physics_steps();
+        let conditions = &a.episode.success;
+        let report = a
+            .world
+            .act(mode, action, &mut |w: &World| all_hold(conditions, w));
+        self.times.physics += t.elapsed().as_secs_f64();
+        report.map_err(|e| EnvError::Simulation(e.to_string()))?;
+        a.steps += 1;
+        let success = all_hold(&a.episode.success, &a.world);
+        let control_periods =
+            ((a.world.physics_steps() - before) as usize) / a.world.config.substeps();
+        Ok(StepOutcome {
+            steps: a.steps,
+            success,
+            progress: progress(&a.episode.success, &a.world),
+            done: (success && !continue_after) || a.steps >= max_steps,
+            control_periods,
+        })
+    }
+
+    /// The running world (for success queries, recordings and state hashes).
+    pub fn world(&self) -> Option<&World> {
+        self.active.as_ref().map(|a| &a.world)
+    }
+
+    pub fn episode(&self) -> Option<&Episode> {
+        self.active.as_ref().map(|a| &a.episode)
+    }
+
+    /// What the policy was told at the start.
+    pub fn start(&self) -> Option<&EpisodeStart> {
+        self.active.as_ref().map(|a| &a.start)
+    }
+
+    /// Whether the task's success conditions hold now.
+    pub fn success(&self) -> bool {
+        self.active
+            .as_ref()
+            .is_some_and(|a| all_hold(&a.episode.success, &a.world))
+    }
+
+    /// Simulated seconds and control periods since the episode settled.
+    pub fn elapsed(&self) -> (f64, usize) {
+        match &self.active {
+            Some(a) => (
+                a.world.time() - a.settled_time,
+                ((a.world.physics_steps() - a.settled_steps) as usize) / a.world.config.substeps(),
+            ),
+            None => (0.0, 0),
+        }
+    }
+
+    /// Wall time in physics and rendering since the last reset (the reset included).
+    pub fn times(&self) -> PartTimes {
+        self.times
+    }
+
+    /// The renderer back, for the next engine.
+    pub fn into_renderer(self) -> Option<Renderer> {
+        self.renderer
+    }
+}
