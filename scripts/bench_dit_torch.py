@@ -1,4 +1,4 @@
-"""HiDiff-Policy's DiT in PyTorch, layer for layer as policy/src/mind/dit.rs, timed the way
+"""HiDiff-Policy's DiT in PyTorch, layer for layer as policy/mind/src/dit.rs, timed the way
 `harness bench policy` times it: one action chunk = `ddim_steps` forward passes of a batch of 2
 (classifier-free guidance's conditional and unconditional rows), on the CPU.
 

@@ -1,6 +1,6 @@
 //! MinD: the paper's shapes in every preset, CFG, checkpoints that reproduce outputs bitwise, and
 //! episodes that are a pure function of their seed. (The schedules' endpoints, zero terminal SNR
-//! and DDIM with an oracle denoiser are tested in `policy/src/mind/schedule.rs`.)
+//! and DDIM with an oracle denoiser are tested in `policy/mind/src/schedule.rs`.)
 
 use mind::config::MindConfig;
 use mind::model::Mind;
