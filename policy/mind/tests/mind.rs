@@ -342,8 +342,8 @@ fn a_missing_camera_is_an_episode_error_naming_it() {
     );
 }
 
-#[test]
-fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
+/// MinD without its video pathway (the action-only ablation), random weights saved as a checkpoint.
+fn action_only_policy() -> (tempfile::TempDir, MindPolicy) {
     let mut config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
     config.video_pathway = false;
     let dir = tempfile::tempdir().unwrap();
@@ -351,7 +351,13 @@ fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
         .unwrap()
         .save(dir.path())
         .unwrap();
-    let mut policy = MindPolicy::new(Weights::Checkpoint(dir.path().to_path_buf()), None).unwrap();
+    let policy = MindPolicy::new(Weights::Checkpoint(dir.path().to_path_buf()), None).unwrap();
+    (dir, policy)
+}
+
+#[test]
+fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
+    let (_dir, mut policy) = action_only_policy();
     let run = |policy: &mut MindPolicy, shift: u8| -> Vec<Vec<f64>> {
         policy.reset(&start(9)).unwrap();
         (0..16)
@@ -382,14 +388,7 @@ fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
 
 #[test]
 fn an_action_only_model_reads_no_camera_and_acts_without_one() {
-    let mut config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
-    config.video_pathway = false;
-    let dir = tempfile::tempdir().unwrap();
-    Mind::random_init(config, 3)
-        .unwrap()
-        .save(dir.path())
-        .unwrap();
-    let mut policy = MindPolicy::new(Weights::Checkpoint(dir.path().to_path_buf()), None).unwrap();
+    let (_dir, mut policy) = action_only_policy();
     assert!(!policy.uses_images(), "the engine would render for nothing");
     policy.reset(&start(9)).unwrap();
     let observation = Observation {
