@@ -7,7 +7,8 @@
 //! - [`rollout`]: a policy's episode on the engine, reported to [`rollout::EpisodeSink`]s;
 //!   [`recording`]: the sinks (MCAP, GIF, demonstrations);
 //! - [`run`]: evaluation runs from a typed [`run::config::RunConfig`]: plans, workers, run folders,
-//!   merging.
+//!   merging;
+//! - [`serve`]: the policy server of `harness serve` (openpi's protocol).
 //!
 //! Its clients: [`cli`], one thin file per subcommand of the `harness` binary. [`failure`]: how a
 //! command fails and its exit code; [`logging`]: `tracing` on stderr.
@@ -20,4 +21,5 @@ pub mod recording;
 pub mod render;
 pub mod rollout;
 pub mod run;
+pub mod serve;
 pub mod sim;

@@ -39,23 +39,26 @@ pub struct CollectArgs {
 }
 
 pub fn collect(args: CollectArgs) -> Result<(), Failure> {
-    let tasks = crate::run::config::expand_tasks(&args.tasks)?;
     if args.episodes == 0 {
         return Err(Failure::Input("--episodes must be at least 1".into()));
     }
-    let forced_mode = args
-        .action_mode
-        .as_deref()
-        .map(crate::run::config::parse_action_mode)
-        .transpose()?;
-    let cameras = crate::run::config::parse_cameras(&args.cameras);
+    // The expert's settings, resolved and checked as a run's are (tasks, mode, cameras, size).
+    let config = crate::run::config::resolve(&crate::run::args::RunArgs {
+        tasks: args.tasks.clone(),
+        action_mode: args.action_mode.clone(),
+        cameras: Some(args.cameras.clone()),
+        image_size: Some(args.image_size),
+        seed: Some(args.seed),
+        ..Default::default()
+    })?;
+    let (tasks, forced_mode, cameras) = (&config.tasks, config.action_mode, &config.cameras);
     std::fs::create_dir_all(&args.out)
         .map_err(|e| Failure::Input(format!("--out {}: {e}", args.out.display())))?;
     let sim = SimConfig::default();
     let mut manifest = Manifest {
         format: FORMAT.into(),
         cameras: cameras.clone(),
-        image_size: args.image_size,
+        image_size: config.image_size,
         control_dt: sim.control_dt(),
         harness_version: env!("CARGO_PKG_VERSION").into(),
         episodes: Vec::new(),
@@ -70,7 +73,7 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         Some(crate::render::Renderer::new(gpu)),
     );
     let mut expert = policy::expert::Expert::new();
-    for name in &tasks {
+    for name in tasks {
         let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
         let mode = forced_mode.unwrap_or_else(|| task.default_action_mode());
         let (mut kept, mut failed, mut attempt) = (0usize, 0usize, 0usize);

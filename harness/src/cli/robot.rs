@@ -130,35 +130,7 @@ pub fn run(command: RobotCommand) -> Result<(), Failure> {
             joints,
             frame,
             json,
-        } => {
-            let model = source.load()?;
-            let tip = frame_link(&model, &frame)?;
-            let q = model_joint_vector(&model, tip, &joints)?;
-            let poses = link_poses(&model, &q).map_err(input)?;
-            let report = FkReport {
-                frame: model.links[tip].name.clone(),
-                pose: PlainPose::from(&poses[tip]),
-                joints: JointValue::list(model.dof_names().into_iter().map(String::from), &q),
-            };
-            for (joint, value) in model.dofs.iter().zip(&q) {
-                let limits = model.joints[*joint].limits;
-                if !limits.contains(*value) {
-                    tracing::warn!(
-                        "{} = {value} is outside its limits [{}, {}]; the pose is computed anyway",
-                        model.joints[*joint].name,
-                        limits.lower,
-                        limits.upper
-                    );
-                }
-            }
-            if json {
-                print_json(&report);
-            } else {
-                println!("frame {}", report.frame);
-                print_pose(&report.pose);
-            }
-            Ok(())
-        }
+        } => fk(&source, &joints, &frame, json),
         RobotCommand::Ik {
             source,
             pose,
@@ -168,98 +140,143 @@ pub fn run(command: RobotCommand) -> Result<(), Failure> {
             orientation_tolerance,
             seed,
             json,
-        } => {
-            let model = source.load()?;
-            let tip = frame_link(&model, &frame)?;
-            let chain = SerialChain::new(&model, tip);
-            if chain.dof_count() == 0 {
-                return Err(Failure::Input(format!(
-                    "frame '{}' has no movable joint above it; nothing to solve",
-                    model.links[tip].name
-                )));
-            }
-            let values: [f64; 7] = pose.as_slice().try_into().map_err(|_| {
-                Failure::Input(format!(
-                    "--pose takes 7 comma-separated numbers x,y,z,qw,qx,qy,qz; got {}",
-                    pose.len()
-                ))
-            })?;
-            let target = pose_from_xyz_wxyz(values).ok_or_else(|| {
-                Failure::Input(
-                    "--pose must be finite numbers with a non-zero quaternion".to_string(),
-                )
-            })?;
-            let start = match start_joints {
-                Some(start) => {
-                    check_values(&start, chain.dof_count(), &chain.names, "--start-joints")?;
-                    start
-                }
-                None if source.is_builtin() && chain.dof_count() == panda::READY.len() => {
-                    panda::READY.to_vec()
-                }
-                None => {
-                    let mut start = vec![0.0; chain.dof_count()];
-                    chain.clamp(&mut start);
-                    start
-                }
-            };
-            for (tol, name) in [
-                (position_tolerance, "--position-tolerance"),
-                (orientation_tolerance, "--orientation-tolerance"),
-            ] {
-                if !(tol.is_finite() && tol > 0.0) {
-                    return Err(Failure::Input(format!(
-                        "{name} must be a number > 0, got {tol}"
-                    )));
-                }
-            }
-            let options = IkOptions {
+        } => ik(
+            &source,
+            &pose,
+            start_joints,
+            &frame,
+            IkOptions {
                 position_tolerance,
                 orientation_tolerance,
                 seed,
                 ..IkOptions::default()
-            };
-            let result = ik::solve(&chain, &target, &start, &options);
-            let (solution, converged) = match &result {
-                Ok(solution) => (solution.clone(), true),
-                Err(IkError::Unreachable { best, .. }) => (best.clone(), false),
-                Err(other) => return Err(input(other)),
-            };
-            let report = IkReport {
-                frame: model.links[tip].name.clone(),
-                converged,
-                joints: JointValue::list(chain.names.iter().cloned(), &solution.joints),
-                position_error_m: solution.position_error,
-                orientation_error_rad: solution.orientation_error,
-                iterations: solution.iterations,
-                attempts: solution.attempts,
-                reached: PlainPose::from(&chain.forward(&solution.joints)),
-            };
-            if json {
-                print_json(&report);
-            } else if converged {
-                println!("frame {}", report.frame);
-                println!("joints (rad or m): {}", join(&solution.joints, 6));
-                for joint in &report.joints {
-                    println!("  {:<24} {:>10.6}", joint.name, joint.value);
-                }
-                println!(
-                    "residual: {:.4} mm, {:.6} rad ({} iterations, {} attempts)",
-                    report.position_error_m * 1e3,
-                    report.orientation_error_rad,
-                    report.iterations,
-                    report.attempts
-                );
-            }
-            match result {
-                Ok(_) => Ok(()),
-                Err(err) => Err(Failure::Negative(format!(
-                    "IK for frame '{}': {err}; closest joints found: {}",
-                    report.frame,
-                    join(&solution.joints, 4)
-                ))),
-            }
+            },
+            json,
+        ),
+    }
+}
+
+fn fk(source: &RobotSource, joints: &[f64], frame: &str, json: bool) -> Result<(), Failure> {
+    let model = source.load()?;
+    let tip = frame_link(&model, frame)?;
+    let q = model_joint_vector(&model, tip, joints)?;
+    let poses = link_poses(&model, &q).map_err(input)?;
+    let report = FkReport {
+        frame: model.links[tip].name.clone(),
+        pose: PlainPose::from(&poses[tip]),
+        joints: JointValue::list(model.dof_names().into_iter().map(String::from), &q),
+    };
+    for (joint, value) in model.dofs.iter().zip(&q) {
+        let limits = model.joints[*joint].limits;
+        if !limits.contains(*value) {
+            tracing::warn!(
+                "{} = {value} is outside its limits [{}, {}]; the pose is computed anyway",
+                model.joints[*joint].name,
+                limits.lower,
+                limits.upper
+            );
         }
+    }
+    if json {
+        print_json(&report);
+    } else {
+        println!("frame {}", report.frame);
+        print_pose(&report.pose);
+    }
+    Ok(())
+}
+
+fn ik(
+    source: &RobotSource,
+    pose: &[f64],
+    start_joints: Option<Vec<f64>>,
+    frame: &str,
+    options: IkOptions,
+    json: bool,
+) -> Result<(), Failure> {
+    let model = source.load()?;
+    let tip = frame_link(&model, frame)?;
+    let chain = SerialChain::new(&model, tip);
+    if chain.dof_count() == 0 {
+        return Err(Failure::Input(format!(
+            "frame '{}' has no movable joint above it; nothing to solve",
+            model.links[tip].name
+        )));
+    }
+    let values: [f64; 7] = pose.try_into().map_err(|_| {
+        Failure::Input(format!(
+            "--pose takes 7 comma-separated numbers x,y,z,qw,qx,qy,qz; got {}",
+            pose.len()
+        ))
+    })?;
+    let target = pose_from_xyz_wxyz(values).ok_or_else(|| {
+        Failure::Input(
+            "--pose must be finite numbers with a non-zero quaternion".to_string(),
+        )
+    })?;
+    let start = match start_joints {
+        Some(start) => {
+            check_values(&start, chain.dof_count(), &chain.names, "--start-joints")?;
+            start
+        }
+        None if source.is_builtin() && chain.dof_count() == panda::READY.len() => {
+            panda::READY.to_vec()
+        }
+        None => {
+            let mut start = vec![0.0; chain.dof_count()];
+            chain.clamp(&mut start);
+            start
+        }
+    };
+    for (tol, name) in [
+        (options.position_tolerance, "--position-tolerance"),
+        (options.orientation_tolerance, "--orientation-tolerance"),
+    ] {
+        if !(tol.is_finite() && tol > 0.0) {
+            return Err(Failure::Input(format!(
+                "{name} must be a number > 0, got {tol}"
+            )));
+        }
+    }
+    let result = ik::solve(&chain, &target, &start, &options);
+    let (solution, converged) = match &result {
+        Ok(solution) => (solution.clone(), true),
+        Err(IkError::Unreachable { best, .. }) => (best.clone(), false),
+        Err(other) => return Err(input(other)),
+    };
+    let report = IkReport {
+        frame: model.links[tip].name.clone(),
+        converged,
+        joints: JointValue::list(chain.names.iter().cloned(), &solution.joints),
+        position_error_m: solution.position_error,
+        orientation_error_rad: solution.orientation_error,
+        iterations: solution.iterations,
+        attempts: solution.attempts,
+        reached: PlainPose::from(&chain.forward(&solution.joints)),
+    };
+    if json {
+        print_json(&report);
+    } else if converged {
+        println!("frame {}", report.frame);
+        println!("joints (rad or m): {}", join(&solution.joints, 6));
+        for joint in &report.joints {
+            println!("  {:<24} {:>10.6}", joint.name, joint.value);
+        }
+        println!(
+            "residual: {:.4} mm, {:.6} rad ({} iterations, {} attempts)",
+            report.position_error_m * 1e3,
+            report.orientation_error_rad,
+            report.iterations,
+            report.attempts
+        );
+    }
+    match result {
+        Ok(_) => Ok(()),
+        Err(err) => Err(Failure::Negative(format!(
+            "IK for frame '{}': {err}; closest joints found: {}",
+            report.frame,
+            join(&solution.joints, 4)
+        ))),
     }
 }
 

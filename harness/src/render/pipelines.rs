@@ -30,138 +30,12 @@ pub struct Pipelines {
 
 impl Pipelines {
     pub fn new(device: &wgpu::Device, msaa_samples: u32, shadows: bool) -> Pipelines {
-        let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
-            label: Some("harness shader"),
-            source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
-        });
-        let uniform = |dynamic: bool, size: u64| wgpu::BindGroupLayoutEntry {
-            binding: 0,
-            visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
-            ty: wgpu::BindingType::Buffer {
-                ty: wgpu::BufferBindingType::Uniform,
-                has_dynamic_offset: dynamic,
-                min_binding_size: wgpu::BufferSize::new(size),
-            },
-            count: None,
-        };
-        let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("camera"),
-            entries: &[uniform(true, CAMERA_STRUCT_SIZE)],
-        });
-        let bodies_size = (MAX_BODIES * 64) as u64;
-        let bodies_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("bodies"),
-            entries: &[uniform(false, bodies_size)],
-        });
-        let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
-            label: Some("shadow"),
-            entries: &[
-                wgpu::BindGroupLayoutEntry {
-                    binding: 0,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Texture {
-                        sample_type: wgpu::TextureSampleType::Depth,
-                        view_dimension: wgpu::TextureViewDimension::D2,
-                        multisampled: false,
-                    },
-                    count: None,
-                },
-                wgpu::BindGroupLayoutEntry {
-                    binding: 1,
-                    visibility: wgpu::ShaderStages::FRAGMENT,
-                    ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
-                    count: None,
-                },
-            ],
-        });
-        let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
-            label: Some("harness"),
-            bind_group_layouts: &[
-                Some(&camera_layout),
-                Some(&bodies_layout),
-                Some(&shadow_layout),
-            ],
-            immediate_size: 0,
-        });
-        let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32, 3 => Uint32, 4 => Uint32];
-        let vertex_layout = [Some(wgpu::VertexBufferLayout {
-            array_stride: VERTEX_SIZE,
-            step_mode: wgpu::VertexStepMode::Vertex,
-            attributes: &attributes,
-        })];
-        let depth = |bias| {
-            Some(wgpu::DepthStencilState {
-                format: ZBUFFER_FORMAT,
-                depth_write_enabled: Some(true),
-                depth_compare: Some(wgpu::CompareFunction::Less),
-                stencil: Default::default(),
-                bias,
-            })
-        };
-        let target = |format| {
-            Some(wgpu::ColorTargetState {
-                format,
-                blend: None,
-                write_mask: wgpu::ColorWrites::ALL,
-            })
-        };
-        let pipeline = |label: &str,
-                        fragment: Option<(&str, &[Option<wgpu::ColorTargetState>])>,
-                        samples: u32,
-                        bias| {
-            device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
-                label: Some(label),
-                layout: Some(&layout),
-                vertex: wgpu::VertexState {
-                    module: &shader,
-                    entry_point: Some("vs_main"),
-                    compilation_options: Default::default(),
-                    buffers: &vertex_layout,
-                },
-                primitive: wgpu::PrimitiveState {
-                    cull_mode: None,
-                    ..Default::default()
-                },
-                depth_stencil: depth(bias),
-                multisample: wgpu::MultisampleState {
-                    count: samples,
-                    ..Default::default()
-                },
-                fragment: fragment.map(|(entry, targets)| wgpu::FragmentState {
-                    module: &shader,
-                    entry_point: Some(entry),
-                    compilation_options: Default::default(),
-                    targets,
-                }),
-                multiview_mask: None,
-                cache: None,
-            })
-        };
-        let rgb = pipeline(
-            "rgb",
-            Some(("fs_rgb", &[target(RGB_FORMAT)])),
+        let [camera_layout, bodies_layout, shadow_layout] = bind_group_layouts(device);
+        let (rgb, aux, shadow) = render_pipelines(
+            device,
+            &[&camera_layout, &bodies_layout, &shadow_layout],
             msaa_samples,
-            Default::default(),
         );
-        let aux = pipeline(
-            "depth and segmentation",
-            Some((
-                "fs_aux",
-                &[
-                    target(wgpu::TextureFormat::R32Uint),
-                    target(wgpu::TextureFormat::R32Uint),
-                ],
-            )),
-            1,
-            Default::default(),
-        );
-        let slope_bias = wgpu::DepthBiasState {
-            constant: 2,
-            slope_scale: 2.0,
-            clamp: 0.0,
-        };
-        let shadow = pipeline("shadow map", None, 1, slope_bias);
-
         let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cameras"),
             size: CAMERA_UNIFORM_SIZE * (MAX_CAMERAS as u64 + 1),
@@ -182,7 +56,7 @@ impl Pipelines {
         });
         let bodies_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("bodies"),
-            size: bodies_size,
+            size: BODIES_SIZE,
             usage: wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
             mapped_at_creation: false,
         });
@@ -194,51 +68,8 @@ impl Pipelines {
                 resource: bodies_buffer.as_entire_binding(),
             }],
         });
-        let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
-            label: Some("shadow"),
-            mag_filter: wgpu::FilterMode::Linear,
-            min_filter: wgpu::FilterMode::Linear,
-            compare: Some(wgpu::CompareFunction::LessEqual),
-            ..Default::default()
-        });
-        let map = |size: u32| {
-            device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("shadow map"),
-                size: wgpu::Extent3d {
-                    width: size,
-                    height: size,
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: ZBUFFER_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                    | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            })
-        };
-        let bind = |texture: &wgpu::Texture| {
-            let view = texture.create_view(&Default::default());
-            device.create_bind_group(&wgpu::BindGroupDescriptor {
-                label: Some("shadow"),
-                layout: &shadow_layout,
-                entries: &[
-                    wgpu::BindGroupEntry {
-                        binding: 0,
-                        resource: wgpu::BindingResource::TextureView(&view),
-                    },
-                    wgpu::BindGroupEntry {
-                        binding: 1,
-                        resource: wgpu::BindingResource::Sampler(&sampler),
-                    },
-                ],
-            })
-        };
-        // Without shadows the shader's shadow strength is 0 and the map is never sampled into light.
-        let shadow_map = map(if shadows { SHADOW_MAP_SIZE } else { 1 });
-        let shadow_bind_group = bind(&shadow_map);
-        let no_shadow_bind_group = bind(&map(1));
+        let (shadow_map, shadow_bind_group, no_shadow_bind_group) =
+            shadow_bind_groups(device, &shadow_layout, shadows);
         Pipelines {
             rgb,
             aux,
@@ -252,6 +83,208 @@ impl Pipelines {
             no_shadow_bind_group,
         }
     }
+}
+
+/// The size of the bodies' uniform array (one 4x4 f32 matrix each).
+const BODIES_SIZE: u64 = (MAX_BODIES * 64) as u64;
+
+/// The bind group layouts: cameras (a dynamic uniform), bodies (a uniform array), the shadow map
+/// and its comparison sampler.
+fn bind_group_layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
+    let uniform = |dynamic: bool, size: u64| wgpu::BindGroupLayoutEntry {
+        binding: 0,
+        visibility: wgpu::ShaderStages::VERTEX_FRAGMENT,
+        ty: wgpu::BindingType::Buffer {
+            ty: wgpu::BufferBindingType::Uniform,
+            has_dynamic_offset: dynamic,
+            min_binding_size: wgpu::BufferSize::new(size),
+        },
+        count: None,
+    };
+    let camera_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("camera"),
+        entries: &[uniform(true, CAMERA_STRUCT_SIZE)],
+    });
+        let bodies_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("bodies"),
+        entries: &[uniform(false, BODIES_SIZE)],
+    });
+    let shadow_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+        label: Some("shadow"),
+        entries: &[
+            wgpu::BindGroupLayoutEntry {
+                binding: 0,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Texture {
+                    sample_type: wgpu::TextureSampleType::Depth,
+                    view_dimension: wgpu::TextureViewDimension::D2,
+                    multisampled: false,
+                },
+                count: None,
+            },
+            wgpu::BindGroupLayoutEntry {
+                binding: 1,
+                visibility: wgpu::ShaderStages::FRAGMENT,
+                ty: wgpu::BindingType::Sampler(wgpu::SamplerBindingType::Comparison),
+                count: None,
+            },
+        ],
+    });
+    [camera_layout, bodies_layout, shadow_layout]
+}
+
+/// The three render pipelines over one shader: RGB (multisampled as asked), depth with
+/// segmentation, and the shadow map (depth only, slope-biased).
+fn render_pipelines(
+    device: &wgpu::Device,
+    layouts: &[&wgpu::BindGroupLayout; 3],
+    msaa_samples: u32,
+) -> (wgpu::RenderPipeline, wgpu::RenderPipeline, wgpu::RenderPipeline) {
+    let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
+        label: Some("harness shader"),
+        source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
+    });
+    let layout = device.create_pipeline_layout(&wgpu::PipelineLayoutDescriptor {
+        label: Some("harness"),
+        bind_group_layouts: &[Some(layouts[0]), Some(layouts[1]), Some(layouts[2])],
+        immediate_size: 0,
+    });
+    let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32, 3 => Uint32, 4 => Uint32];
+    let vertex_layout = [Some(wgpu::VertexBufferLayout {
+        array_stride: VERTEX_SIZE,
+        step_mode: wgpu::VertexStepMode::Vertex,
+        attributes: &attributes,
+    })];
+    let depth = |bias| {
+        Some(wgpu::DepthStencilState {
+            format: ZBUFFER_FORMAT,
+            depth_write_enabled: Some(true),
+            depth_compare: Some(wgpu::CompareFunction::Less),
+            stencil: Default::default(),
+            bias,
+        })
+    };
+    let target = |format| {
+        Some(wgpu::ColorTargetState {
+            format,
+            blend: None,
+            write_mask: wgpu::ColorWrites::ALL,
+        })
+    };
+    let pipeline = |label: &str,
+                    fragment: Option<(&str, &[Option<wgpu::ColorTargetState>])>,
+                    samples: u32,
+                    bias| {
+        device.create_render_pipeline(&wgpu::RenderPipelineDescriptor {
+            label: Some(label),
+            layout: Some(&layout),
+            vertex: wgpu::VertexState {
+                module: &shader,
+                entry_point: Some("vs_main"),
+                compilation_options: Default::default(),
+                buffers: &vertex_layout,
+            },
+            primitive: wgpu::PrimitiveState {
+                cull_mode: None,
+                ..Default::default()
+            },
+            depth_stencil: depth(bias),
+            multisample: wgpu::MultisampleState {
+                count: samples,
+                ..Default::default()
+            },
+            fragment: fragment.map(|(entry, targets)| wgpu::FragmentState {
+                module: &shader,
+                entry_point: Some(entry),
+                compilation_options: Default::default(),
+                targets,
+            }),
+            multiview_mask: None,
+            cache: None,
+        })
+    };
+    let rgb = pipeline(
+        "rgb",
+        Some(("fs_rgb", &[target(RGB_FORMAT)])),
+        msaa_samples,
+        Default::default(),
+    );
+    let aux = pipeline(
+        "depth and segmentation",
+        Some((
+            "fs_aux",
+            &[
+                target(wgpu::TextureFormat::R32Uint),
+                target(wgpu::TextureFormat::R32Uint),
+            ],
+        )),
+        1,
+        Default::default(),
+    );
+    let slope_bias = wgpu::DepthBiasState {
+        constant: 2,
+        slope_scale: 2.0,
+        clamp: 0.0,
+    };
+    let shadow = pipeline("shadow map", None, 1, slope_bias);
+
+    (rgb, aux, shadow)
+}
+
+/// The shadow map (1x1 without shadows: the shader's shadow strength is then 0 and it is never
+/// sampled into light), its bind group, and the bind group of a 1x1 map for passes without
+/// shadows.
+fn shadow_bind_groups(
+    device: &wgpu::Device,
+    shadow_layout: &wgpu::BindGroupLayout,
+    shadows: bool,
+) -> (wgpu::Texture, wgpu::BindGroup, wgpu::BindGroup) {
+    let sampler = device.create_sampler(&wgpu::SamplerDescriptor {
+        label: Some("shadow"),
+        mag_filter: wgpu::FilterMode::Linear,
+        min_filter: wgpu::FilterMode::Linear,
+        compare: Some(wgpu::CompareFunction::LessEqual),
+        ..Default::default()
+    });
+    let map = |size: u32| {
+        device.create_texture(&wgpu::TextureDescriptor {
+            label: Some("shadow map"),
+            size: wgpu::Extent3d {
+                width: size,
+                height: size,
+                depth_or_array_layers: 1,
+            },
+            mip_level_count: 1,
+            sample_count: 1,
+            dimension: wgpu::TextureDimension::D2,
+            format: ZBUFFER_FORMAT,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+                | wgpu::TextureUsages::TEXTURE_BINDING,
+            view_formats: &[],
+        })
+    };
+    let bind = |texture: &wgpu::Texture| {
+        let view = texture.create_view(&Default::default());
+        device.create_bind_group(&wgpu::BindGroupDescriptor {
+            label: Some("shadow"),
+            layout: &shadow_layout,
+            entries: &[
+                wgpu::BindGroupEntry {
+                    binding: 0,
+                    resource: wgpu::BindingResource::TextureView(&view),
+                },
+                wgpu::BindGroupEntry {
+                    binding: 1,
+                    resource: wgpu::BindingResource::Sampler(&sampler),
+                },
+            ],
+        })
+    };
+    // Without shadows the shader's shadow strength is 0 and the map is never sampled into light.
+    let shadow_map = map(if shadows { SHADOW_MAP_SIZE } else { 1 });
+    let shadow_bind_group = bind(&shadow_map);
+    let no_shadow_bind_group = bind(&map(1));
+    (shadow_map, shadow_bind_group, no_shadow_bind_group)
 }
 
 /// Per-camera render targets and readback buffers at one resolution.

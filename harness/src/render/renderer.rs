@@ -185,25 +185,7 @@ impl Renderer {
             .vertex_buffer
             .clone()
             .ok_or_else(|| RenderError::Input("no world loaded".into()))?;
-        let mut views = Vec::with_capacity(requests.len());
-        for request in requests {
-            if !(1..=4096).contains(&request.width) || !(1..=4096).contains(&request.height) {
-                return Err(RenderError::Input(format!(
-                    "camera '{}': image size {}x{} is not in 1..=4096",
-                    request.name, request.width, request.height
-                )));
-            }
-            let view = super::camera_view(world, &request.name, request.width, request.height)
-                .ok_or_else(|| {
-                    let known: Vec<&str> = world.cameras.iter().map(|c| c.name.as_str()).collect();
-                    RenderError::Input(format!(
-                        "no camera '{}' in this scene (cameras: {})",
-                        request.name,
-                        known.join(", ")
-                    ))
-                })?;
-            views.push(view);
-        }
+        let views = camera_views(world, requests)?;
         self.upload_bodies(world);
         let mut encoder = self
             .gpu
@@ -215,95 +197,8 @@ impl Renderer {
             self.upload_uniform(MAX_CAMERAS, &self.light_view_proj, &Matrix4::identity());
             self.shadow_pass(&mut encoder, &vertex_buffer);
         }
-        let samples = msaa_samples(self.options);
         for (slot, view) in views.iter().enumerate() {
-            self.upload_uniform(
-                slot,
-                &(view.projection_matrix() * view.view_matrix()),
-                &view.view_matrix(),
-            );
-            let (width, height) = (view.intrinsics.width, view.intrinsics.height);
-            if self
-                .targets
-                .get(&slot)
-                .is_none_or(|t| t.width != width || t.height != height)
-            {
-                self.targets
-                    .insert(slot, Targets::new(&self.gpu.device, width, height, samples));
-            }
-            let t = &self.targets[&slot];
-            if outputs.rgb {
-                let resolved = t.rgb.create_view(&Default::default());
-                let msaa = t
-                    .rgb_msaa
-                    .as_ref()
-                    .map(|m| m.create_view(&Default::default()));
-                let (view, resolve) = match &msaa {
-                    Some(m) => (m, Some(&resolved)),
-                    None => (&resolved, None),
-                };
-                let zbuffer = t.zbuffer.create_view(&Default::default());
-                self.camera_pass(
-                    &mut encoder,
-                    &[color_attachment(view, resolve, BACKGROUND)],
-                    &zbuffer,
-                    &self.pipelines.rgb,
-                    slot,
-                    &vertex_buffer,
-                );
-            }
-            if outputs.depth || outputs.segmentation {
-                let far = wgpu::Color {
-                    r: (view.far as f32).to_bits() as f64,
-                    g: 0.0,
-                    b: 0.0,
-                    a: 1.0,
-                };
-                let depth = t.depth.create_view(&Default::default());
-                let seg = t.segmentation.create_view(&Default::default());
-                let zbuffer = t
-                    .aux_zbuffer
-                    .as_ref()
-                    .unwrap_or(&t.zbuffer)
-                    .create_view(&Default::default());
-                let attachments = [
-                    color_attachment(&depth, None, far),
-                    color_attachment(&seg, None, wgpu::Color::TRANSPARENT),
-                ];
-                self.camera_pass(
-                    &mut encoder,
-                    &attachments,
-                    &zbuffer,
-                    &self.pipelines.aux,
-                    slot,
-                    &vertex_buffer,
-                );
-            }
-            let wanted = [outputs.rgb, outputs.depth, outputs.segmentation];
-            let textures = [&t.rgb, &t.depth, &t.segmentation];
-            for k in (0..3).filter(|&k| wanted[k]) {
-                encoder.copy_texture_to_buffer(
-                    wgpu::TexelCopyTextureInfo {
-                        texture: textures[k],
-                        mip_level: 0,
-                        origin: wgpu::Origin3d::ZERO,
-                        aspect: wgpu::TextureAspect::All,
-                    },
-                    wgpu::TexelCopyBufferInfo {
-                        buffer: &t.readback[k],
-                        layout: wgpu::TexelCopyBufferLayout {
-                            offset: 0,
-                            bytes_per_row: Some(t.padded_row),
-                            rows_per_image: Some(height),
-                        },
-                    },
-                    wgpu::Extent3d {
-                        width,
-                        height,
-                        depth_or_array_layers: 1,
-                    },
-                );
-            }
+            self.encode_camera(&mut encoder, slot, view, outputs, &vertex_buffer);
         }
         self.gpu.queue.submit([encoder.finish()]);
         let wanted = [outputs.rgb, outputs.depth, outputs.segmentation];
@@ -318,48 +213,153 @@ impl Renderer {
             .device
             .poll(wgpu::PollType::wait_indefinitely())
             .map_err(|e| RenderError::Gpu(e.to_string()))?;
-        let mut frames = Vec::with_capacity(views.len());
-        for (slot, camera) in views.into_iter().enumerate() {
-            let t = &self.targets[&slot];
-            let read = |k: usize| read_back(t, k);
-            let word = |b: &[u8]| [b[0], b[1], b[2], b[3]];
-            let rgb = if outputs.rgb {
-                Some(
-                    read(0)?
-                        .chunks_exact(4)
-                        .flat_map(|p| [p[0], p[1], p[2]])
-                        .collect(),
-                )
-            } else {
-                None
-            };
-            let depth = if outputs.depth {
-                Some(
-                    read(1)?
-                        .chunks_exact(4)
-                        .map(|b| f32::from_le_bytes(word(b)))
-                        .collect(),
-                )
-            } else {
-                None
-            };
-            let segmentation = if outputs.segmentation {
-                Some(
-                    read(2)?
-                        .chunks_exact(4)
-                        .map(|b| u32::from_le_bytes(word(b)))
-                        .collect(),
-                )
-            } else {
-                None
-            };
-            frames.push(Frame {
-                camera,
-                rgb,
-                depth,
-                segmentation,
-            });
+        self.read_frames(views, outputs)
+    }
+
+    /// Records `view`'s passes (RGB, then depth and segmentation) and their copies to the
+    /// read-back buffers of target `slot`.
+    fn encode_camera(
+        &mut self,
+        encoder: &mut wgpu::CommandEncoder,
+        slot: usize,
+        view: &CameraView,
+        outputs: Outputs,
+        vertex_buffer: &wgpu::Buffer,
+    ) {
+        let samples = msaa_samples(self.options);
+        self.upload_uniform(
+            slot,
+            &(view.projection_matrix() * view.view_matrix()),
+            &view.view_matrix(),
+        );
+        let (width, height) = (view.intrinsics.width, view.intrinsics.height);
+        if self
+            .targets
+            .get(&slot)
+            .is_none_or(|t| t.width != width || t.height != height)
+        {
+            self.targets
+                .insert(slot, Targets::new(&self.gpu.device, width, height, samples));
         }
+        let t = &self.targets[&slot];
+        if outputs.rgb {
+            let resolved = t.rgb.create_view(&Default::default());
+            let msaa = t
+                .rgb_msaa
+                .as_ref()
+                .map(|m| m.create_view(&Default::default()));
+            let (view, resolve) = match &msaa {
+                Some(m) => (m, Some(&resolved)),
+                None => (&resolved, None),
+            };
+            let zbuffer = t.zbuffer.create_view(&Default::default());
+            self.camera_pass(
+                encoder,
+                &[color_attachment(view, resolve, BACKGROUND)],
+                &zbuffer,
+                &self.pipelines.rgb,
+                slot,
+                vertex_buffer,
+            );
+        }
+        if outputs.depth || outputs.segmentation {
+            let far = wgpu::Color {
+                r: (view.far as f32).to_bits() as f64,
+                g: 0.0,
+                b: 0.0,
+                a: 1.0,
+            };
+            let depth = t.depth.create_view(&Default::default());
+            let seg = t.segmentation.create_view(&Default::default());
+            let zbuffer = t
+                .aux_zbuffer
+                .as_ref()
+                .unwrap_or(&t.zbuffer)
+                .create_view(&Default::default());
+            let attachments = [
+                color_attachment(&depth, None, far),
+                color_attachment(&seg, None, wgpu::Color::TRANSPARENT),
+            ];
+            self.camera_pass(
+                encoder,
+                &attachments,
+                &zbuffer,
+                &self.pipelines.aux,
+                slot,
+                vertex_buffer,
+            );
+        }
+        let wanted = [outputs.rgb, outputs.depth, outputs.segmentation];
+        let textures = [&t.rgb, &t.depth, &t.segmentation];
+        for k in (0..3).filter(|&k| wanted[k]) {
+            encoder.copy_texture_to_buffer(
+                wgpu::TexelCopyTextureInfo {
+                    texture: textures[k],
+                    mip_level: 0,
+                    origin: wgpu::Origin3d::ZERO,
+                    aspect: wgpu::TextureAspect::All,
+                },
+                wgpu::TexelCopyBufferInfo {
+                    buffer: &t.readback[k],
+                    layout: wgpu::TexelCopyBufferLayout {
+                        offset: 0,
+                        bytes_per_row: Some(t.padded_row),
+                        rows_per_image: Some(height),
+                    },
+                },
+                wgpu::Extent3d {
+                    width,
+                    height,
+                    depth_or_array_layers: 1,
+                },
+            );
+        }
+        }
+
+    /// The frames of `views` from the mapped read-back buffers.
+    fn read_frames(&self, views: Vec<CameraView>, outputs: Outputs) -> Result<Vec<Frame>, RenderError> {
+    let mut frames = Vec::with_capacity(views.len());
+    for (slot, camera) in views.into_iter().enumerate() {
+        let t = &self.targets[&slot];
+        let read = |k: usize| read_back(t, k);
+        let word = |b: &[u8]| [b[0], b[1], b[2], b[3]];
+        let rgb = if outputs.rgb {
+            Some(
+                read(0)?
+                    .chunks_exact(4)
+                    .flat_map(|p| [p[0], p[1], p[2]])
+                    .collect(),
+            )
+        } else {
+            None
+        };
+        let depth = if outputs.depth {
+            Some(
+                read(1)?
+                    .chunks_exact(4)
+                    .map(|b| f32::from_le_bytes(word(b)))
+                    .collect(),
+            )
+        } else {
+            None
+        };
+        let segmentation = if outputs.segmentation {
+            Some(
+                read(2)?
+                    .chunks_exact(4)
+                    .map(|b| u32::from_le_bytes(word(b)))
+                    .collect(),
+            )
+        } else {
+            None
+        };
+        frames.push(Frame {
+            camera,
+            rgb,
+            depth,
+            segmentation,
+        });
+    }
         Ok(frames)
     }
 
@@ -540,6 +540,30 @@ fn push_matrix(bytes: &mut Vec<u8>, m: &Matrix4<f64>) {
     for v in m.iter() {
         bytes.extend_from_slice(&(*v as f32).to_le_bytes());
     }
+}
+
+/// The views of the requested cameras, each checked (size, name).
+fn camera_views(world: &World, requests: &[CameraRequest]) -> Result<Vec<CameraView>, RenderError> {
+    let mut views = Vec::with_capacity(requests.len());
+    for request in requests {
+        if !(1..=4096).contains(&request.width) || !(1..=4096).contains(&request.height) {
+            return Err(RenderError::Input(format!(
+                "camera '{}': image size {}x{} is not in 1..=4096",
+                request.name, request.width, request.height
+            )));
+        }
+        let view = super::camera_view(world, &request.name, request.width, request.height)
+            .ok_or_else(|| {
+                let known: Vec<&str> = world.cameras.iter().map(|c| c.name.as_str()).collect();
+                RenderError::Input(format!(
+                    "no camera '{}' in this scene (cameras: {})",
+                    request.name,
+                    known.join(", ")
+                ))
+            })?;
+        views.push(view);
+    }
+    Ok(views)
 }
 
 /// An orthographic view along the light covering the scene's bodies as placed at load time.

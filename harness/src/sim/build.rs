@@ -2,9 +2,10 @@
 
 use nalgebra::Isometry3;
 use rapier3d::prelude::*;
-use tasks::{BodyKind, Geometry};
+use tasks::{BodyKind, Geometry, ObjectJointKind, SensorVolume};
 
-use super::convert::pose_to_rapier;
+use super::config::SimConfig;
+use super::convert::{pose_to_rapier, vec_to_rapier};
 use super::world::SimError;
 
 pub(crate) fn insert_body(
@@ -138,4 +139,100 @@ fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), Str
             )
         }
     })
+}
+
+/// An empty rapier world with the configuration's gravity, time step, solver iterations and
+/// contact softness.
+pub(crate) fn physics_world(config: &SimConfig) -> PhysicsWorld {
+    let mut physics = PhysicsWorld::new();
+    physics.gravity = rapier3d::math::Vector::new(0.0, 0.0, -9.81);
+    let params = &mut physics.integration_parameters;
+    params.dt = config.physics_dt() as f32;
+    params.num_solver_iterations = config.solver_iterations;
+    params.contact_softness = SpringCoefficients::new(
+        config.contact_natural_frequency,
+        config.contact_damping_ratio,
+    );
+    physics
+}
+
+/// A scene's object joint as a multibody joint between `parent` and `child`, with its damping,
+/// friction and initial position applied; the joint's handle and the coordinate that moves.
+pub(crate) fn insert_joint(
+    physics: &mut PhysicsWorld,
+    joint: &tasks::ObjectJoint,
+    parent: RigidBodyHandle,
+    child: RigidBodyHandle,
+) -> Result<(MultibodyJointHandle, usize), SimError> {
+    let axis = vec_to_rapier(&joint.axis.normalize());
+    let align = GenericJoint::complete_ang_frame(axis);
+    let frame1 = pose_to_rapier(&joint.frame_in_parent) * align;
+    let child_pose = *physics.bodies[child].position();
+    let parent_pose = *physics.bodies[parent].position();
+    // The child's frame relative to the joint frame at position 0, from the declared poses.
+    let frame2 = child_pose.inverse() * parent_pose * frame1;
+    let limits = [joint.limits[0] as f32, joint.limits[1] as f32];
+    let (mut data, coord): (GenericJoint, usize) = match joint.kind {
+        ObjectJointKind::Revolute => (
+            RevoluteJointBuilder::new(rapier3d::math::Vector::X)
+                .limits(limits)
+                .build()
+                .into(),
+            3,
+        ),
+        ObjectJointKind::Prismatic => (
+            PrismaticJointBuilder::new(rapier3d::math::Vector::X)
+                .limits(limits)
+                .build()
+                .into(),
+            0,
+        ),
+    };
+    // A hinge sits where its two bodies meet (a lid on its box's wall): they must not collide.
+    data.set_local_frame1(frame1)
+        .set_local_frame2(frame2)
+        .set_contacts_enabled(false);
+    let handle = physics
+        .multibody_joints
+        .insert(parent, child, data, true)
+        .ok_or_else(|| {
+            SimError::InvalidScene(format!("joint '{}' would close a loop", joint.name))
+        })?;
+    let (mb, link_id) = physics
+        .multibody_joints
+        .get_mut(handle)
+        .expect("just inserted");
+    // Multibody links ignore the joint's contacts flag; the joint limit is what stops a lid
+    // on its base, as in RLBench.
+    mb.set_self_contacts_enabled(false);
+    mb.forward_kinematics(&physics.bodies, true);
+    let assembly = mb.link(link_id).expect("link").assembly_id();
+    mb.damping_mut()[assembly] = joint.damping as f32;
+    mb.frictions_mut()[assembly] = joint.friction as f32;
+    let mut displacement = vec![0.0f32; mb.ndofs()];
+    displacement[assembly] = joint.initial_position as f32;
+    mb.apply_displacements(&displacement);
+    mb.forward_kinematics(&physics.bodies, true);
+    mb.update_rigid_bodies(&mut physics.bodies, false);
+    Ok((handle, coord))
+}
+
+/// A sensor volume's shape and its pose relative to what it is attached to (rapier's cylinders
+/// stand along y, the scene's along z).
+pub(crate) fn sensor_shape(sensor: &tasks::Sensor) -> (SharedShape, Isometry3<f64>) {
+    let shape = match sensor.volume {
+        SensorVolume::Box { half_extents: h } => {
+            SharedShape::cuboid(h.x as f32, h.y as f32, h.z as f32)
+        }
+        SensorVolume::Cylinder {
+            radius,
+            half_height,
+        } => SharedShape::cylinder(half_height as f32, radius as f32),
+    };
+    let z_up = super::convert::cylinder_z_up();
+    let pose = match sensor.volume {
+        SensorVolume::Cylinder { .. } => sensor.pose * z_up,
+        SensorVolume::Box { .. } => sensor.pose,
+    };
+    (shape, pose)
 }

@@ -49,6 +49,80 @@ const LINK_FRICTION: f32 = 0.5;
 const FINGER_STIFFNESS: f32 = 2000.0;
 const FINGER_DAMPING: f32 = 100.0;
 
+/// The mass properties of the links merged into `link`'s body (those behind fixed joints), in its
+/// frame.
+fn merged_mass(
+    model: &robots::RobotModel,
+    owner: &[LinkId],
+    offset: &[Isometry3<f64>],
+    link: LinkId,
+) -> MassProperties {
+    let mut mass = MassProperties::default();
+    for other in (0..model.links.len()).filter(|&l| owner[l] == link) {
+        if let Some(inertial) = &model.links[other].inertial {
+            let r = inertial.origin.rotation.to_rotation_matrix();
+            let inertia: Matrix3<f64> =
+                r.matrix() * inertial.inertia * r.matrix().transpose();
+            let t = inertial.origin.translation.vector;
+            let m = rapier3d::math::Matrix::from_cols_array(&[
+                inertia[(0, 0)] as f32,
+                inertia[(1, 0)] as f32,
+                inertia[(2, 0)] as f32,
+                inertia[(0, 1)] as f32,
+                inertia[(1, 1)] as f32,
+                inertia[(2, 1)] as f32,
+                inertia[(0, 2)] as f32,
+                inertia[(1, 2)] as f32,
+                inertia[(2, 2)] as f32,
+            ]);
+            let local = MassProperties::with_inertia_matrix(
+                Vector::new(t.x as f32, t.y as f32, t.z as f32),
+                inertial.mass as f32,
+                m,
+            );
+            mass += local.transform_by(&pose_to_rapier(&offset[other]));
+        }
+    }
+    mass
+}
+
+/// A movable URDF joint as a force-based motorised rapier joint, its frame's x along the URDF axis:
+/// the joint, its motor axis and the coordinate that moves.
+fn joint_data(
+    joint: &robots::Joint,
+    offset: &[Isometry3<f64>],
+) -> Result<(GenericJoint, JointAxis, usize), String> {
+    let axis = vec_to_rapier(&joint.axis.into_inner());
+    let align = GenericJoint::complete_ang_frame(axis);
+    let frame1 = pose_to_rapier(&(offset[joint.parent] * joint.origin)) * align;
+    let frame2 = rapier3d::math::Pose::from_rotation(align);
+    let (data, joint_axis, coord): (GenericJoint, JointAxis, usize) = match joint.kind {
+        JointKind::Revolute => {
+            let data = RevoluteJointBuilder::new(Vector::X)
+                .limits([joint.limits.lower as f32, joint.limits.upper as f32])
+                .build();
+            (data.into(), JointAxis::AngX, 3)
+        }
+        JointKind::Prismatic => {
+            let data = PrismaticJointBuilder::new(Vector::X)
+                .limits([joint.limits.lower as f32, joint.limits.upper as f32])
+                .build();
+            (data.into(), JointAxis::LinX, 0)
+        }
+        other => {
+            return Err(format!(
+                "joint '{}' of type {} is not simulated",
+                joint.name,
+                other.as_str()
+            ))
+        }
+    };
+    let mut data = data;
+    data.set_local_frame1(frame1).set_local_frame2(frame2);
+    data.set_motor_model(joint_axis, MotorModel::ForceBased);
+    Ok((data, joint_axis, coord))
+}
+
 impl PandaSim {
     pub fn build(
         bodies: &mut RigidBodySet,
@@ -84,32 +158,7 @@ impl PandaSim {
             if owner[link] != link {
                 continue;
             }
-            let mut mass = MassProperties::default();
-            for other in (0..model.links.len()).filter(|&l| owner[l] == link) {
-                if let Some(inertial) = &model.links[other].inertial {
-                    let r = inertial.origin.rotation.to_rotation_matrix();
-                    let inertia: Matrix3<f64> =
-                        r.matrix() * inertial.inertia * r.matrix().transpose();
-                    let t = inertial.origin.translation.vector;
-                    let m = rapier3d::math::Matrix::from_cols_array(&[
-                        inertia[(0, 0)] as f32,
-                        inertia[(1, 0)] as f32,
-                        inertia[(2, 0)] as f32,
-                        inertia[(0, 1)] as f32,
-                        inertia[(1, 1)] as f32,
-                        inertia[(2, 1)] as f32,
-                        inertia[(0, 2)] as f32,
-                        inertia[(1, 2)] as f32,
-                        inertia[(2, 2)] as f32,
-                    ]);
-                    let local = MassProperties::with_inertia_matrix(
-                        Vector::new(t.x as f32, t.y as f32, t.z as f32),
-                        inertial.mass as f32,
-                        m,
-                    );
-                    mass += local.transform_by(&pose_to_rapier(&offset[other]));
-                }
-            }
+            let mass = merged_mass(model, &owner, &offset, link);
             let pose = pose_to_rapier(&(placement.base_pose * home[link]));
             let builder = if link == model.root {
                 RigidBodyBuilder::fixed()
@@ -151,34 +200,7 @@ impl PandaSim {
             if joint.kind == JointKind::Fixed {
                 continue;
             }
-            let axis = vec_to_rapier(&joint.axis.into_inner());
-            let align = GenericJoint::complete_ang_frame(axis);
-            let frame1 = pose_to_rapier(&(offset[joint.parent] * joint.origin)) * align;
-            let frame2 = rapier3d::math::Pose::from_rotation(align);
-            let (data, joint_axis, coord): (GenericJoint, JointAxis, usize) = match joint.kind {
-                JointKind::Revolute => {
-                    let data = RevoluteJointBuilder::new(Vector::X)
-                        .limits([joint.limits.lower as f32, joint.limits.upper as f32])
-                        .build();
-                    (data.into(), JointAxis::AngX, 3)
-                }
-                JointKind::Prismatic => {
-                    let data = PrismaticJointBuilder::new(Vector::X)
-                        .limits([joint.limits.lower as f32, joint.limits.upper as f32])
-                        .build();
-                    (data.into(), JointAxis::LinX, 0)
-                }
-                other => {
-                    return Err(format!(
-                        "joint '{}' of type {} is not simulated",
-                        joint.name,
-                        other.as_str()
-                    ))
-                }
-            };
-            let mut data = data;
-            data.set_local_frame1(frame1).set_local_frame2(frame2);
-            data.set_motor_model(joint_axis, MotorModel::ForceBased);
+            let (data, joint_axis, coord) = joint_data(joint, &offset)?;
             let parent = link_bodies[joint.parent].0;
             let child = handles[joint.child].expect("movable child has a body");
             let handle = multibody_joints

@@ -67,8 +67,14 @@ pub fn bench_episode(args: &EpisodeBenchArgs) -> Result<(), Failure> {
     } else {
         args.tasks.clone()
     };
-    let names = crate::run::config::expand_tasks(&names)?;
-    let cameras = crate::run::config::parse_cameras(&args.cameras);
+    // The settings resolved and checked as a run's are (tasks, cameras, image size).
+    let config = crate::run::config::resolve(&crate::run::args::RunArgs {
+        tasks: names,
+        cameras: Some(args.cameras.clone()),
+        image_size: Some(args.image_size),
+        ..Default::default()
+    })?;
+    let (names, cameras) = (config.tasks, config.cameras);
     let renderer = if cameras.is_empty() {
         None
     } else {

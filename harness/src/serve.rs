@@ -1,0 +1,384 @@
+//! The policy server behind `harness serve`: this project's policies over openpi's websocket +
+//! msgpack-numpy protocol, for Python clients (openpi-client's `WebsocketClientPolicy`). Each connection gets its own
+//! policy instance; after the metadata frame every observation is answered with an `actions`
+//! chunk [horizon, action_dim] (float32); an error is a text frame and close code 1011; GET
+//! /healthz answers `OK`.
+//!
+//! - MinD (from a checkpoint or random weights): the episode restarts when the
+//!   prompt or `episode/seed` changes. Observation: `observation/image` (and
+//!   `observation/wrist_image`) uint8 HWC, `observation/state` float32 [8] (joints, finger
+//!   opening) or `observation/robot_state` (the harness's full state as float32 [37]: joints,
+//!   joint velocities, joint targets, TCP pose, commanded TCP pose, opening, gripper command),
+//!   `prompt`. The chunk is MinD's executed part (`hidiff.execute_steps` actions).
+//! - the expert: the scripted expert's keyframes of `episode/task`, `episode/variation`
+//!   and `episode/seed` as one `ee_pose` chunk (the expert is open-loop in keyframes).
+
+use std::io::{Read, Write};
+use std::net::{TcpListener, TcpStream};
+use std::time::Instant;
+
+use mind::policy::{MindPolicy, Weights};
+use policy::remote::codec::{decode, decode_array, encode, f32_array, get};
+use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
+use rmpv::Value;
+use tungstenite::protocol::frame::coding::CloseCode;
+use tungstenite::protocol::CloseFrame;
+use tungstenite::Message;
+
+use crate::run::config::{MindSpec, PolicySpec};
+
+/// What a server serves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ServeConfig {
+    /// [`PolicySpec::Expert`] or [`PolicySpec::Mind`].
+    pub policy: PolicySpec,
+    /// The action mode MinD acts in; `None`: the checkpoint's own, or `ee_delta` for a
+    /// checkpoint with a model per mode (the shipped one) and for random weights.
+    pub action_mode: Option<ActionMode>,
+    /// Stop after this many connections (for tests); `None`: serve forever.
+    pub connections: Option<usize>,
+}
+
+fn string(value: &Value, key: &str) -> Option<String> {
+    get(value, key).and_then(Value::as_str).map(str::to_string)
+}
+
+fn number(value: &Value, key: &str) -> Option<u64> {
+    get(value, key).and_then(|v| {
+        v.as_u64().or_else(|| {
+            decode_array(v)
+                .ok()
+                .and_then(|a| a.values.first().map(|x| *x as u64))
+        })
+    })
+}
+
+fn image(value: &Value, key: &str, camera: &str) -> Result<Option<Image>, String> {
+    let Some(v) = get(value, key) else {
+        return Ok(None);
+    };
+    let array = decode_array(v).map_err(|e| format!("observation key `{key}`: {e}"))?;
+    match (array.dtype.as_str(), array.shape.as_slice()) {
+        ("|u1", [h, w, 3]) => Ok(Some(Image {
+            camera: camera.into(),
+            width: *w as u32,
+            height: *h as u32,
+            rgb: array.values.iter().map(|&v| v as u8).collect(),
+        })),
+        (dtype, shape) => Err(format!(
+            "observation key `{key}`: expected uint8 [H, W, 3], got {dtype} {shape:?}"
+        )),
+    }
+}
+
+fn robot_state(value: &Value) -> Result<RobotState, String> {
+    let pick = |v: &[f64], from: usize| -> [f64; 7] { std::array::from_fn(|i| v[from + i]) };
+    if let Some(v) = get(value, "observation/robot_state") {
+        let a = decode_array(v)
+            .map_err(|e| format!("observation key `observation/robot_state`: {e}"))?;
+        if a.values.len() != 37 {
+            return Err(format!(
+                "observation key `observation/robot_state`: {} values, expected 37",
+                a.values.len()
+            ));
+        }
+        let v = &a.values;
+        return Ok(RobotState {
+            joints: pick(v, 0),
+            joint_velocities: pick(v, 7),
+            joint_command: pick(v, 14),
+            tcp_pose: pick(v, 21),
+            tcp_command: pick(v, 28),
+            gripper_opening: v[35],
+            gripper_open: v[36] > 0.5,
+        });
+    }
+    let v = get(value, "observation/state")
+        .ok_or("the observation has neither `observation/state` nor `observation/robot_state`")?;
+    let a = decode_array(v).map_err(|e| format!("observation key `observation/state`: {e}"))?;
+    if a.values.len() != 8 {
+        return Err(format!(
+            "observation key `observation/state`: {} values, expected 8 (joints, opening)",
+            a.values.len()
+        ));
+    }
+    let joints = pick(&a.values, 0);
+    // The world-frame TCP needs the robot's base pose, which 8 values do not carry: zeros (send
+    // `observation/robot_state` for the full state).
+    let identity = [0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0];
+    Ok(RobotState {
+        joints,
+        joint_velocities: [0.0; 7],
+        joint_command: joints,
+        tcp_pose: identity,
+        tcp_command: identity,
+        gripper_opening: a.values[7],
+        gripper_open: a.values[7] > 0.04,
+    })
+}
+
+struct Session {
+    /// MinD's instance; none for the expert, which answers from the task's plan.
+    policy: Option<MindPolicy>,
+    mode: ActionMode,
+    episode: Option<(String, u64)>,
+    step: usize,
+}
+
+fn chunk_value(rows: &[Vec<f64>], started: Instant) -> Value {
+    let dim = rows.first().map_or(0, Vec::len);
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    Value::Map(vec![
+        (
+            Value::String("actions".into()),
+            f32_array(&flat, &[rows.len(), dim]),
+        ),
+        (
+            Value::String("server_timing".into()),
+            Value::Map(vec![(
+                Value::String("infer_ms".into()),
+                Value::F64(1e3 * started.elapsed().as_secs_f64()),
+            )]),
+        ),
+    ])
+}
+
+fn infer(config: &ServeConfig, session: &mut Session, obs: &Value) -> Result<Value, String> {
+    let started = Instant::now();
+    if config.policy == PolicySpec::Expert {
+        let task_name = string(obs, "episode/task").ok_or("the expert needs `episode/task`")?;
+        let seed = number(obs, "episode/seed").ok_or("the expert needs `episode/seed`")?;
+        let variation = number(obs, "episode/variation").unwrap_or(0) as usize;
+        let task = tasks::lookup(&task_name).map_err(crate::failure::Failure::Input).map_err(|e| e.to_string())?;
+        let episode = tasks::episode(task.as_ref(), variation, seed)?;
+        let rows: Vec<Vec<f64>> = episode.expert.iter().map(|k| k.action().to_vec()).collect();
+        return Ok(chunk_value(&rows, started));
+    }
+    let policy = session
+        .policy
+        .as_mut()
+        .expect("MinD serves through its policy");
+    let prompt = string(obs, "prompt").unwrap_or_default();
+    let seed = number(obs, "episode/seed").unwrap_or(0);
+    if session.episode.as_ref() != Some(&(prompt.clone(), seed)) {
+        let sim = crate::sim::SimConfig::default();
+        let start = EpisodeStart {
+            task: string(obs, "episode/task").unwrap_or_default(),
+            variation: 0,
+            seed,
+            instruction: prompt.clone(),
+            action_mode: session.mode,
+            control_dt: sim.control_dt(),
+            gripper_travel_time: robots::panda::FINGER_OPEN / sim.finger_speed,
+            expert_plan: Vec::new(),
+        };
+        policy.reset(&start).map_err(|e| e.to_string())?;
+        session.episode = Some((prompt.clone(), seed));
+        session.step = 0;
+    }
+    let images: Vec<Image> = [
+        image(obs, "observation/image", "front")?,
+        image(obs, "observation/wrist_image", "wrist")?,
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    let mut observation = Observation {
+        step: session.step,
+        time: 0.0,
+        instruction: prompt,
+        images,
+        state: robot_state(obs)?,
+    };
+    // MinD plans a chunk and runs its first `hidiff.execute_steps` open-loop: that part is the
+    // answer.
+    let horizon = policy
+        .model()
+        .map_or(1, |m| m.config.hidiff.execute_steps);
+    let mut rows = Vec::new();
+    for i in 0..horizon {
+        observation.step = session.step + i;
+        rows.push(policy.act(&observation).map_err(|e| e.to_string())?);
+    }
+    session.step += horizon;
+    Ok(chunk_value(&rows, started))
+}
+
+/// A connection's policy and action mode: the expert answers from the task's plan in `infer`,
+/// MinD through its policy, in `--action-mode` or its checkpoint's own mode.
+fn session(config: &ServeConfig) -> Result<Session, String> {
+    let forced = config.action_mode;
+    let spec = match &config.policy {
+        PolicySpec::Mind(spec) => spec,
+        _ => {
+            return Ok(Session {
+                policy: None,
+                mode: forced.unwrap_or(ActionMode::EePose),
+                episode: None,
+                step: 0,
+            })
+        }
+    };
+    let (weights, own_modes) = mind_weights(spec)?;
+    let mode = match (forced, own_modes.as_slice()) {
+        (Some(mode), _) => mode,
+        (None, [only]) => *only,
+        (None, _) => ActionMode::EeDelta,
+    };
+    let policy = MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
+    Ok(Session {
+        policy: Some(policy),
+        mode,
+        episode: None,
+        step: 0,
+    })
+}
+
+/// MinD's weights for a connection and the action modes its checkpoint has models for (none for
+/// random weights, drawn from seed 0).
+fn mind_weights(spec: &MindSpec) -> Result<(Weights, Vec<ActionMode>), String> {
+    match (&spec.checkpoint, &spec.random_init) {
+        (None, Some(preset)) => Ok((
+            Weights::RandomInit {
+                preset: preset.clone(),
+                seed: 0,
+            },
+            Vec::new(),
+        )),
+        (dir, _) => {
+            let dir = dir.clone().unwrap_or_else(mind::model::shipped_checkpoint);
+            let modes = checkpoint_modes(&dir)?;
+            Ok((Weights::Checkpoint(dir), modes))
+        }
+    }
+}
+
+/// The action modes of a checkpoint's models.
+fn checkpoint_modes(dir: &std::path::Path) -> Result<Vec<ActionMode>, String> {
+    let models = mind::model::Mind::load_all(dir).map_err(|e| e.to_string())?;
+    Ok(models.iter().map(|m| m.config.actions.mode).collect())
+}
+
+fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
+    let mut head = [0u8; 16];
+    let n = stream.peek(&mut head).map_err(|e| e.to_string())?;
+    if head[..n].starts_with(b"GET /healthz") {
+        let mut buffer = [0u8; 1024];
+        let _ = stream.read(&mut buffer);
+        let _ = stream
+            .write_all(b"HTTP/1.1 200 OK\r\nContent-Length: 3\r\nConnection: close\r\n\r\nOK\n");
+        return Ok(());
+    }
+    let mut socket = tungstenite::accept(stream).map_err(|e| format!("handshake: {e}"))?;
+    let session = session(config)?;
+    let (policy, mode) = (&session.policy, session.mode);
+    let name = policy.as_ref().map_or("expert", |p| p.name()).to_string();
+    let metadata = Value::Map(vec![
+        (Value::String("policy".into()), Value::String(name.into())),
+        (
+            Value::String("action_mode".into()),
+            Value::String(mode.name().into()),
+        ),
+        (
+            Value::String("action_dim".into()),
+            Value::from(mode.dim() as u64),
+        ),
+    ]);
+    socket
+        .send(Message::Binary(encode(&metadata).into()))
+        .map_err(|e| e.to_string())?;
+    let mut session = session;
+    loop {
+        let message = match socket.read() {
+            Ok(Message::Binary(bytes)) => bytes,
+            Ok(Message::Close(_)) | Err(_) => return Ok(()),
+            Ok(_) => continue,
+        };
+        let answer = decode(&message).and_then(|obs| infer(config, &mut session, &obs));
+        match answer {
+            Ok(value) => socket
+                .send(Message::Binary(encode(&value).into()))
+                .map_err(|e| e.to_string())?,
+            Err(error) => {
+                let _ = socket.send(Message::Text(error.clone().into()));
+                let _ = socket.close(Some(CloseFrame {
+                    code: CloseCode::Error,
+                    reason: "internal error".into(),
+                }));
+                let _ = socket.flush();
+                return Err(error);
+            }
+        }
+    }
+}
+
+/// Serves connections on `listener` until `config.connections` have been handled (or forever),
+/// each on its own thread with its own policy instance.
+pub fn serve(listener: TcpListener, config: &ServeConfig) {
+    std::thread::scope(|scope| {
+        for (i, stream) in listener.incoming().enumerate() {
+            let Ok(stream) = stream else { continue };
+            scope.spawn(move || {
+                match handle(config, stream) {
+                    // Port probes and health checks that never upgrade.
+                    Err(e) if e.starts_with("handshake") => tracing::debug!("connection: {e}"),
+                    Err(e) => tracing::warn!("connection: {e}"),
+                    Ok(()) => {}
+                }
+            });
+            if config.connections.is_some_and(|n| i + 1 >= n) {
+                break;
+            }
+        }
+    });
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use policy::remote::codec::u8_array;
+
+    fn serving(checkpoint: &std::path::Path) -> ServeConfig {
+        ServeConfig {
+            policy: PolicySpec::Mind(MindSpec {
+                checkpoint: Some(checkpoint.to_path_buf()),
+                checkpoint_hash: String::new(),
+                random_init: None,
+                intervention: None,
+            }),
+            action_mode: None,
+            connections: None,
+        }
+    }
+
+    #[test]
+    fn mind_answers_in_its_checkpoints_mode_with_its_execute_steps() {
+        let mut config = mind::config::MindConfig::preset("tiny", ActionMode::EePose).unwrap();
+        config.hidiff.execute_steps = 3;
+        let dir = tempfile::tempdir().unwrap();
+        mind::model::Mind::random_init(config, 1)
+            .unwrap()
+            .save(dir.path())
+            .unwrap();
+        let config = serving(dir.path());
+        let mut session = session(&config).unwrap();
+        assert_eq!(session.mode, ActionMode::EePose, "the checkpoint's own mode");
+        let observation = Value::Map(vec![
+            (
+                Value::String("observation/image".into()),
+                u8_array(&vec![100; 128 * 128 * 3], &[128, 128, 3]),
+            ),
+            (
+                Value::String("observation/state".into()),
+                f32_array(&[0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8, 0.04], &[8]),
+            ),
+            (
+                Value::String("prompt".into()),
+                Value::String("close the box".into()),
+            ),
+        ]);
+        let answer = infer(&config, &mut session, &observation).unwrap();
+        let actions = decode_array(get(&answer, "actions").unwrap()).unwrap();
+        assert_eq!(actions.shape, [3, ActionMode::EePose.dim()]);
+    }
+}
