@@ -8,11 +8,13 @@
 //!   [`recording`]: the sinks (MCAP, GIF, demonstrations);
 //! - [`run`]: evaluation runs from a typed [`run::config::RunConfig`]: plans, workers, run folders,
 //!   merging;
+//! - [`bench`]: the measurements of `harness bench sim` and `harness bench render`;
 //! - [`serve`]: the policy server of `harness serve` (openpi's protocol).
 //!
 //! Its clients: [`cli`], one thin file per subcommand of the `harness` binary. [`failure`]: how a
 //! command fails and its exit code; [`logging`]: `tracing` on stderr.
 
+pub mod bench;
 pub mod cli;
 pub mod engine;
 pub mod failure;

@@ -12,7 +12,7 @@ use policy::{ActionMode, EpisodeStart, Observation};
 use rapier3d::prelude::RigidBodyHandle;
 use results::mcap_log::{Calibration, Entity, EpisodeLog, Primitive, StepLog, Transform};
 
-use crate::engine::{EpisodeConfig, Env, StepOutcome};
+use crate::engine::{Env, EpisodeConfig, StepOutcome};
 use crate::rollout::{EpisodeSink, RolloutResult};
 use crate::sim::convert::pose_from_rapier;
 use crate::sim::World;
@@ -188,7 +188,9 @@ impl Recorder {
             .map(|((_, name), pose)| ("world".to_string(), name.clone(), transform(pose)))
             .collect();
         for name in &self.cameras {
-            if let Some(view) = crate::render::camera_view(world, name, self.image_size, self.image_size) {
+            if let Some(view) =
+                crate::render::camera_view(world, name, self.image_size, self.image_size)
+            {
                 transforms.push((
                     "world".to_string(),
                     format!("camera_{name}"),
@@ -317,7 +319,8 @@ impl McapSink {
 }
 
 fn running(env: &Env) -> Result<&World, String> {
-    env.world().ok_or_else(|| "no episode is running".to_string())
+    env.world()
+        .ok_or_else(|| "no episode is running".to_string())
 }
 
 impl EpisodeSink for McapSink {
@@ -435,7 +438,12 @@ impl EpisodeSink for VideoSink {
         Ok(())
     }
 
-    fn before_action(&mut self, _: &Env, observation: &Observation, _: &[f64]) -> Result<(), String> {
+    fn before_action(
+        &mut self,
+        _: &Env,
+        observation: &Observation,
+        _: &[f64],
+    ) -> Result<(), String> {
         match self.video.as_mut() {
             Some(v) => v.frame(&observation.images),
             None => Ok(()),

@@ -10,7 +10,7 @@ use tasks::{Episode, Task};
 
 pub use results::Status;
 
-use crate::engine::{episode_start, EpisodeConfig, Env, StepOutcome};
+use crate::engine::{episode_start, Env, EpisodeConfig, StepOutcome};
 use crate::sim::SimConfig;
 
 #[derive(Debug, Clone, PartialEq)]

@@ -149,7 +149,7 @@ fn infer(config: &ServeConfig, session: &mut Session, obs: &Value) -> Result<Val
         let task_name = string(obs, "episode/task").ok_or("the expert needs `episode/task`")?;
         let seed = number(obs, "episode/seed").ok_or("the expert needs `episode/seed`")?;
         let variation = number(obs, "episode/variation").unwrap_or(0) as usize;
-        let task = tasks::lookup(&task_name).map_err(crate::failure::Failure::Input).map_err(|e| e.to_string())?;
+        let task = tasks::lookup(&task_name)?;
         let episode = tasks::episode(task.as_ref(), variation, seed)?;
         let rows: Vec<Vec<f64>> = episode.expert.iter().map(|k| k.action().to_vec()).collect();
         return Ok(chunk_value(&rows, started));
@@ -192,9 +192,7 @@ fn infer(config: &ServeConfig, session: &mut Session, obs: &Value) -> Result<Val
     };
     // MinD plans a chunk and runs its first `hidiff.execute_steps` open-loop: that part is the
     // answer.
-    let horizon = policy
-        .model()
-        .map_or(1, |m| m.config.hidiff.execute_steps);
+    let horizon = policy.model().map_or(1, |m| m.config.hidiff.execute_steps);
     let mut rows = Vec::new();
     for i in 0..horizon {
         observation.step = session.step + i;
@@ -362,7 +360,11 @@ mod tests {
             .unwrap();
         let config = serving(dir.path());
         let mut session = session(&config).unwrap();
-        assert_eq!(session.mode, ActionMode::EePose, "the checkpoint's own mode");
+        assert_eq!(
+            session.mode,
+            ActionMode::EePose,
+            "the checkpoint's own mode"
+        );
         let observation = Value::Map(vec![
             (
                 Value::String("observation/image".into()),

@@ -139,7 +139,8 @@ impl DemoWriter {
                 .dir
                 .join(&image.camera)
                 .join(format!("{:06}.png", observation.step));
-            let png = results::png::rgb_png(image.width, image.height, &image.rgb).map_err(|e| io(&path, e))?;
+            let png = results::png::rgb_png(image.width, image.height, &image.rgb)
+                .map_err(|e| io(&path, e))?;
             std::fs::write(&path, png).map_err(|e| io(&path, e))?;
         }
         let before = &observation.state;
@@ -232,4 +233,3 @@ pub fn write_manifest(dir: &Path, manifest: &Manifest) -> Result<(), std::io::Er
     let json = serde_json::to_string_pretty(manifest).expect("a manifest serialises");
     std::fs::write(&partial, json + "\n").and_then(|_| std::fs::rename(&partial, &path))
 }
-

@@ -67,7 +67,10 @@ fn episodes_csv_round_trips_and_drops_a_cut_short_last_line() {
     lines[2] = "close_box,not,a,record";
     std::fs::write(&path, lines.join("\n") + "\n").unwrap();
     let error = results::episodes_csv::read(&path).unwrap_err().to_string();
-    assert!(error.contains("episodes.csv") && error.contains("line 3"), "{error}");
+    assert!(
+        error.contains("episodes.csv") && error.contains("line 3"),
+        "{error}"
+    );
 }
 
 #[test]
@@ -90,8 +93,16 @@ fn the_summary_counts_successes_with_wilson_intervals() {
     let (p, n, z) = (20.0 / 26.0, 26.0, 1.959963984540054_f64);
     let centre = (p + z * z / (2.0 * n)) / (1.0 + z * z / n);
     let half = z * (p * (1.0 - p) / n + z * z / (4.0 * n * n)).sqrt() / (1.0 + z * z / n);
-    assert!((row.ci95_low - (centre - half)).abs() < 1e-6, "{}", row.ci95_low);
-    assert!((row.ci95_high - (centre + half)).abs() < 1e-6, "{}", row.ci95_high);
+    assert!(
+        (row.ci95_low - (centre - half)).abs() < 1e-6,
+        "{}",
+        row.ci95_low
+    );
+    assert!(
+        (row.ci95_high - (centre + half)).abs() < 1e-6,
+        "{}",
+        row.ci95_high
+    );
 }
 
 #[test]
@@ -126,5 +137,8 @@ fn the_table_prints_no_rate_for_a_policy_that_takes_no_time() {
         .collect();
     let table = Summary::of(&records).to_table();
     assert!(!table.contains("1886518"), "{table}");
-    assert!(table.lines().last().unwrap().trim_end().ends_with('-'), "{table}");
+    assert!(
+        table.lines().last().unwrap().trim_end().ends_with('-'),
+        "{table}"
+    );
 }

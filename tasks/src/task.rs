@@ -2,8 +2,8 @@
 //! success as conditions and scripts an expert; the engine does the rest.
 
 use nalgebra::Isometry3;
-use robots::ActionMode;
 use robots::random::{ChaCha8Rng, SeedableRng};
+use robots::ActionMode;
 
 use crate::conditions::Condition;
 use crate::scene::Scene;

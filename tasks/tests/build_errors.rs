@@ -39,5 +39,8 @@ fn unknown_task_and_variation_errors_list_the_choices() {
     let task = tasks::lookup("pick_and_place").expect("a task");
     assert_eq!(tasks::find_variation(task.as_ref(), "1"), Ok(1));
     let error = tasks::find_variation(task.as_ref(), "9").expect_err("no variation 9");
-    assert!(error.contains("pick_and_place has no variation '9'"), "{error}");
+    assert!(
+        error.contains("pick_and_place has no variation '9'"),
+        "{error}"
+    );
 }

@@ -219,9 +219,7 @@ fn the_committed_mind_baseline_is_of_the_shipped_checkpoint() {
     assert_eq!(file["config"]["tasks"].as_array().unwrap().len(), 10);
     // Nightly refuses a baseline whose weights are not the shipped ones; this keeps the two in
     // step when the checkpoint is retrained.
-    let shipped =
-        mind::model::Mind::checkpoint_hash(&mind::model::shipped_checkpoint())
-            .unwrap();
+    let shipped = mind::model::Mind::checkpoint_hash(&mind::model::shipped_checkpoint()).unwrap();
     assert_eq!(file["config"]["checkpoint_hash"], shipped.as_str());
     let episodes = file["episodes"].as_array().unwrap();
     assert_eq!(episodes.len(), 275);

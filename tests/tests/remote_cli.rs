@@ -266,7 +266,8 @@ fn remote_options_are_checked() {
 /// The example server on openpi-client's own codec and websockets, as a Python user runs it.
 #[test]
 fn the_python_example_server_drives_episodes() {
-    let Some(python) = e2e::required_env("HARNESS_PYTHON", "the openpi-client interop check") else {
+    let Some(python) = e2e::required_env("HARNESS_PYTHON", "the openpi-client interop check")
+    else {
         return;
     };
     let port = free_port();
@@ -356,7 +357,8 @@ fn harness_serve_expert_drives_the_harness_client_to_success() {
 /// openpi-client's WebsocketClientPolicy against `harness serve --policy mind`.
 #[test]
 fn websocket_client_policy_gets_mind_chunks_from_harness_serve() {
-    let Some(python) = e2e::required_env("HARNESS_PYTHON", "the openpi-client interop check") else {
+    let Some(python) = e2e::required_env("HARNESS_PYTHON", "the openpi-client interop check")
+    else {
         return;
     };
     let port = free_port();

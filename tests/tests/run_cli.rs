@@ -433,7 +433,12 @@ fn a_config_file_sets_the_run_and_the_command_line_wins() {
 #[test]
 fn an_unwritable_out_is_an_io_failure_with_exit_3() {
     // Nothing, root included, can create a folder under /proc.
-    let output = harness(&["--task", "close_box", "--out", "/proc/harness-no-such-dir/run"]);
+    let output = harness(&[
+        "--task",
+        "close_box",
+        "--out",
+        "/proc/harness-no-such-dir/run",
+    ]);
     let err = stderr(&output);
     assert_eq!(output.status.code(), Some(3), "{err}");
     assert!(err.contains("/proc/harness-no-such-dir/run"), "{err}");

@@ -8,8 +8,8 @@ use std::path::PathBuf;
 use clap::Args;
 use policy::demos::{write_manifest, DemoEpisode, Manifest, FORMAT};
 
+use crate::engine::{episode_start, Env, EpisodeConfig};
 use crate::failure::Failure;
-use crate::engine::{episode_start, EpisodeConfig, Env};
 use crate::recording::DemoSink;
 use crate::rollout::rollout;
 use crate::sim::SimConfig;
@@ -74,7 +74,7 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
     );
     let mut expert = policy::expert::Expert::new();
     for name in tasks {
-        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
+        let task = tasks::lookup(name).map_err(Failure::Input)?;
         let mode = forced_mode.unwrap_or_else(|| task.default_action_mode());
         let (mut kept, mut failed, mut attempt) = (0usize, 0usize, 0usize);
         while kept < args.episodes {
@@ -132,9 +132,8 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
             std::fs::write(dir.join("episode.json"), json + "\n")
                 .map_err(|e| Failure::io(&dir.join("episode.json"), e))?;
             manifest.episodes.push(record);
-            write_manifest(&args.out, &manifest).map_err(|e| {
-                Failure::io(&args.out.join("manifest.json"), e)
-            })?;
+            write_manifest(&args.out, &manifest)
+                .map_err(|e| Failure::io(&args.out.join("manifest.json"), e))?;
             kept += 1;
             eprintln!(
                 "[{name} {kept}/{}] seed {seed}: {} actions",

@@ -109,8 +109,7 @@ pub fn bmf(summary: &Summary) -> serde_json::Value {
 }
 
 fn write(path: &Path, text: &str) -> Result<(), Failure> {
-    std::fs::write(path, text)
-        .map_err(|e| Failure::io(&path, e))
+    std::fs::write(path, text).map_err(|e| Failure::io(&path, e))
 }
 
 /// A baseline of a MinD checkpoint compares only against the same weights: other weights are a

@@ -166,7 +166,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     }
     let world = match &args.task {
         Some(name) => {
-            let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
+            let task = tasks::lookup(name).map_err(Failure::Input)?;
             let variation = crate::cli::list::find_variation(task.as_ref(), &args.variation)?;
             let episode =
                 tasks::episode(task.as_ref(), variation, args.seed).map_err(Failure::Input)?;

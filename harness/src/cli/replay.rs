@@ -7,8 +7,9 @@ use std::path::PathBuf;
 
 use clap::Args;
 
+use crate::engine::{Env, EnvError, EpisodeConfig};
 use crate::failure::Failure;
-use crate::sim::{GraspMode, SimConfig, World};
+use crate::sim::{GraspMode, SimConfig};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
@@ -59,17 +60,8 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
     let variation = number("variation")? as usize;
     let seed = number("seed")?;
     let mode = crate::run::config::parse_action_mode(&get("action_mode")?)?;
-    let grasp = match get("grasp")?.as_str() {
-        "physical" => GraspMode::Physical,
-        _ => GraspMode::Attach,
-    };
-    let episode = tasks::episode(task.as_ref(), variation, seed).map_err(Failure::Input)?;
-    let config = SimConfig {
-        grasp,
-        ..SimConfig::default()
-    };
-    let mut world = crate::engine::start_world(&episode, config)
-        .map_err(|e| Failure::Negative(format!("the episode does not start: {e}")))?;
+    // An unknown grasp name is taken as RLBench's (recordings older than the grasp key had only it).
+    let grasp = GraspMode::parse(&get("grasp")?).unwrap_or(GraspMode::Attach);
     if recorded.state_hashes.len() != recorded.actions.len() {
         return Err(Failure::Input(format!(
             "{}: {} actions but {} state hashes",
@@ -78,17 +70,29 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
             recorded.state_hashes.len()
         )));
     }
-    let mut succeeded = |w: &World| tasks::conditions::all_hold(&episode.success, w);
+    let config = EpisodeConfig {
+        sim: SimConfig {
+            grasp,
+            ..SimConfig::default()
+        },
+        max_steps: usize::MAX,
+        ..EpisodeConfig::for_task(task.as_ref(), Some(mode))
+    };
+    let mut env = Env::new(config, None);
+    env.reset(task.as_ref(), variation, seed)
+        .map_err(|e| match e {
+            EnvError::Task(m) => Failure::Input(m),
+            e => Failure::Negative(format!("the episode does not start: {e}")),
+        })?;
     for (i, (action, want)) in recorded
         .actions
         .iter()
         .zip(&recorded.state_hashes)
         .enumerate()
     {
-        world
-            .act(mode, action, &mut succeeded)
+        env.step(action)
             .map_err(|e| Failure::Negative(format!("step {}: {e}", i + 1)))?;
-        let got = world.state_hash();
+        let got = env.world().expect("the episode is running").state_hash();
         if got != *want {
             return Err(Failure::Negative(format!(
                 "step {}: state hash {got:016x}, the recording has {want:016x}: the replay \

@@ -163,8 +163,7 @@ pub fn report(args: ReportArgs) -> Result<(), Failure> {
     }
     html.push_str("</table></body></html>\n");
     let out = args.out.unwrap_or_else(|| args.dir.join("report.html"));
-    std::fs::write(&out, html)
-        .map_err(|e| Failure::io(&out, e))?;
+    std::fs::write(&out, html).map_err(|e| Failure::io(&out, e))?;
     println!("{}", out.display());
     Ok(())
 }

@@ -210,9 +210,7 @@ fn ik(
         ))
     })?;
     let target = pose_from_xyz_wxyz(values).ok_or_else(|| {
-        Failure::Input(
-            "--pose must be finite numbers with a non-zero quaternion".to_string(),
-        )
+        Failure::Input("--pose must be finite numbers with a non-zero quaternion".to_string())
     })?;
     let start = match start_joints {
         Some(start) => {

@@ -32,7 +32,11 @@ pub fn evaluation(args: RunArgs) -> Result<Evaluation, Failure> {
     }
     let args = args.with_file()?;
     let config = config::resolve(&args)?;
-    let shard = args.shard.as_deref().map(config::Shard::parse).transpose()?;
+    let shard = args
+        .shard
+        .as_deref()
+        .map(config::Shard::parse)
+        .transpose()?;
     let out = args
         .out
         .clone()

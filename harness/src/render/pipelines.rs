@@ -105,7 +105,7 @@ fn bind_group_layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
         label: Some("camera"),
         entries: &[uniform(true, CAMERA_STRUCT_SIZE)],
     });
-        let bodies_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
+    let bodies_layout = device.create_bind_group_layout(&wgpu::BindGroupLayoutDescriptor {
         label: Some("bodies"),
         entries: &[uniform(false, BODIES_SIZE)],
     });
@@ -139,7 +139,11 @@ fn render_pipelines(
     device: &wgpu::Device,
     layouts: &[&wgpu::BindGroupLayout; 3],
     msaa_samples: u32,
-) -> (wgpu::RenderPipeline, wgpu::RenderPipeline, wgpu::RenderPipeline) {
+) -> (
+    wgpu::RenderPipeline,
+    wgpu::RenderPipeline,
+    wgpu::RenderPipeline,
+) {
     let shader = device.create_shader_module(wgpu::ShaderModuleDescriptor {
         label: Some("harness shader"),
         source: wgpu::ShaderSource::Wgsl(include_str!("shader.wgsl").into()),
@@ -258,8 +262,7 @@ fn shadow_bind_groups(
             sample_count: 1,
             dimension: wgpu::TextureDimension::D2,
             format: ZBUFFER_FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT
-                | wgpu::TextureUsages::TEXTURE_BINDING,
+            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::TEXTURE_BINDING,
             view_formats: &[],
         })
     };

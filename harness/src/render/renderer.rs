@@ -289,77 +289,57 @@ impl Renderer {
                 vertex_buffer,
             );
         }
-        let wanted = [outputs.rgb, outputs.depth, outputs.segmentation];
-        let textures = [&t.rgb, &t.depth, &t.segmentation];
-        for k in (0..3).filter(|&k| wanted[k]) {
-            encoder.copy_texture_to_buffer(
-                wgpu::TexelCopyTextureInfo {
-                    texture: textures[k],
-                    mip_level: 0,
-                    origin: wgpu::Origin3d::ZERO,
-                    aspect: wgpu::TextureAspect::All,
-                },
-                wgpu::TexelCopyBufferInfo {
-                    buffer: &t.readback[k],
-                    layout: wgpu::TexelCopyBufferLayout {
-                        offset: 0,
-                        bytes_per_row: Some(t.padded_row),
-                        rows_per_image: Some(height),
-                    },
-                },
-                wgpu::Extent3d {
-                    width,
-                    height,
-                    depth_or_array_layers: 1,
-                },
-            );
-        }
-        }
+        copy_to_readback(encoder, t, outputs, width, height);
+    }
 
     /// The frames of `views` from the mapped read-back buffers.
-    fn read_frames(&self, views: Vec<CameraView>, outputs: Outputs) -> Result<Vec<Frame>, RenderError> {
-    let mut frames = Vec::with_capacity(views.len());
-    for (slot, camera) in views.into_iter().enumerate() {
-        let t = &self.targets[&slot];
-        let read = |k: usize| read_back(t, k);
-        let word = |b: &[u8]| [b[0], b[1], b[2], b[3]];
-        let rgb = if outputs.rgb {
-            Some(
-                read(0)?
-                    .chunks_exact(4)
-                    .flat_map(|p| [p[0], p[1], p[2]])
-                    .collect(),
-            )
-        } else {
-            None
-        };
-        let depth = if outputs.depth {
-            Some(
-                read(1)?
-                    .chunks_exact(4)
-                    .map(|b| f32::from_le_bytes(word(b)))
-                    .collect(),
-            )
-        } else {
-            None
-        };
-        let segmentation = if outputs.segmentation {
-            Some(
-                read(2)?
-                    .chunks_exact(4)
-                    .map(|b| u32::from_le_bytes(word(b)))
-                    .collect(),
-            )
-        } else {
-            None
-        };
-        frames.push(Frame {
-            camera,
-            rgb,
-            depth,
-            segmentation,
-        });
-    }
+    fn read_frames(
+        &self,
+        views: Vec<CameraView>,
+        outputs: Outputs,
+    ) -> Result<Vec<Frame>, RenderError> {
+        let mut frames = Vec::with_capacity(views.len());
+        for (slot, camera) in views.into_iter().enumerate() {
+            let t = &self.targets[&slot];
+            let read = |k: usize| read_back(t, k);
+            let word = |b: &[u8]| [b[0], b[1], b[2], b[3]];
+            let rgb = if outputs.rgb {
+                Some(
+                    read(0)?
+                        .chunks_exact(4)
+                        .flat_map(|p| [p[0], p[1], p[2]])
+                        .collect(),
+                )
+            } else {
+                None
+            };
+            let depth = if outputs.depth {
+                Some(
+                    read(1)?
+                        .chunks_exact(4)
+                        .map(|b| f32::from_le_bytes(word(b)))
+                        .collect(),
+                )
+            } else {
+                None
+            };
+            let segmentation = if outputs.segmentation {
+                Some(
+                    read(2)?
+                        .chunks_exact(4)
+                        .map(|b| u32::from_le_bytes(word(b)))
+                        .collect(),
+                )
+            } else {
+                None
+            };
+            frames.push(Frame {
+                camera,
+                rgb,
+                depth,
+                segmentation,
+            });
+        }
         Ok(frames)
     }
 
@@ -539,6 +519,41 @@ fn read_back(t: &Targets, k: usize) -> Result<Vec<u8>, RenderError> {
 fn push_matrix(bytes: &mut Vec<u8>, m: &Matrix4<f64>) {
     for v in m.iter() {
         bytes.extend_from_slice(&(*v as f32).to_le_bytes());
+    }
+}
+
+/// Copies the wanted outputs of targets `t` to their read-back buffers.
+fn copy_to_readback(
+    encoder: &mut wgpu::CommandEncoder,
+    t: &Targets,
+    outputs: Outputs,
+    width: u32,
+    height: u32,
+) {
+    let wanted = [outputs.rgb, outputs.depth, outputs.segmentation];
+    let textures = [&t.rgb, &t.depth, &t.segmentation];
+    for k in (0..3).filter(|&k| wanted[k]) {
+        encoder.copy_texture_to_buffer(
+            wgpu::TexelCopyTextureInfo {
+                texture: textures[k],
+                mip_level: 0,
+                origin: wgpu::Origin3d::ZERO,
+                aspect: wgpu::TextureAspect::All,
+            },
+            wgpu::TexelCopyBufferInfo {
+                buffer: &t.readback[k],
+                layout: wgpu::TexelCopyBufferLayout {
+                    offset: 0,
+                    bytes_per_row: Some(t.padded_row),
+                    rows_per_image: Some(height),
+                },
+            },
+            wgpu::Extent3d {
+                width,
+                height,
+                depth_or_array_layers: 1,
+            },
+        );
     }
 }
 

@@ -176,4 +176,3 @@ fn read_file(path: &Path) -> Result<RunArgs, Failure> {
         ))
     })
 }
-

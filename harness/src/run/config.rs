@@ -260,7 +260,10 @@ pub fn expand_tasks(names: &[String]) -> Result<Vec<String>, Failure> {
                 .filter(|t| t.suite().name() == name)
                 .map(|t| t.name().to_string())
                 .collect(),
-            _ => vec![tasks::lookup(name).map_err(crate::failure::Failure::Input)?.name().to_string()],
+            _ => vec![tasks::lookup(name)
+                .map_err(Failure::Input)?
+                .name()
+                .to_string()],
         };
         for t in selected {
             if !out.contains(&t) {
@@ -354,9 +357,9 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         tracing::warn!("--record with --cameras none: the recordings hold no images");
     }
     for name in &tasks {
-        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
+        let task = tasks::lookup(name).map_err(Failure::Input)?;
         if let Some(v) = &args.variation {
-            crate::cli::list::find_variation(task.as_ref(), v)?;
+            tasks::find_variation(task.as_ref(), v).map_err(Failure::Input)?;
         }
         let episode = tasks::episode(task.as_ref(), 0, 0).map_err(Failure::Input)?;
         for camera in &cameras {
@@ -418,7 +421,11 @@ pub fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
     let refuse = |flags: &[(bool, &str)]| match flags.iter().find(|(given, _)| *given) {
         Some((_, flag)) => Err(Failure::Input(format!(
             "{flag}: only --policy {} takes it, not {name}",
-            if flags[0].1 == "--checkpoint" { "mind" } else { "remote" }
+            if flags[0].1 == "--checkpoint" {
+                "mind"
+            } else {
+                "remote"
+            }
         ))),
         None => Ok(()),
     };

@@ -19,7 +19,12 @@ fn defaults_are_filled_and_values_checked() {
     let all = resolve(&args(&["real", "close_box"])).unwrap();
     assert_eq!(
         all.tasks,
-        ["pick_and_place", "unplug_charger", "wipe_whiteboard", "close_box"]
+        [
+            "pick_and_place",
+            "unplug_charger",
+            "wipe_whiteboard",
+            "close_box"
+        ]
     );
     let bad = |a: RunArgs, says: &str| {
         let message = resolve(&a).unwrap_err().to_string();

@@ -135,7 +135,10 @@ pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
 }
 
 /// Every planned episode has exactly one record.
-pub fn check_complete(planned: &[PlannedEpisode], records: &[EpisodeRecord]) -> Result<(), Failure> {
+pub fn check_complete(
+    planned: &[PlannedEpisode],
+    records: &[EpisodeRecord],
+) -> Result<(), Failure> {
     let have: HashSet<EpisodeKey> = records.iter().map(|r| r.key()).collect();
     let missing: Vec<&PlannedEpisode> = planned.iter().filter(|p| !have.contains(&p.key)).collect();
     match missing.first() {
@@ -164,7 +167,8 @@ pub fn read_finished(dir: &Path) -> Result<Vec<EpisodeRecord>, Failure> {
             "{}: dropping a last line cut short (the run was killed while writing it)",
             path.display()
         );
-        results::episodes_csv::rewrite(&path, &records).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
+        results::episodes_csv::rewrite(&path, &records)
+            .map_err(|e| Failure::Io(format!("cannot write {e}")))?;
     }
     // A duplicated key means the file was edited or two runs wrote to it.
     let mut seen = HashSet::new();
@@ -198,8 +202,7 @@ pub fn write_summary(dir: &Path, records: &[EpisodeRecord]) -> Result<Summary, F
     let summary = Summary::of(records);
     output::write_json(&dir.join("summary.json"), &summary)?;
     let path: PathBuf = dir.join("summary.csv");
-    std::fs::write(&path, summary.to_csv())
-        .map_err(|e| Failure::io(&path, e))?;
+    std::fs::write(&path, summary.to_csv()).map_err(|e| Failure::io(&path, e))?;
     Ok(summary)
 }
 
@@ -223,7 +226,10 @@ mod tests {
         let error = check_complete(&planned, &all[..2]).unwrap_err();
         assert_eq!(error.exit_code(), 1);
         let message = error.to_string();
-        assert!(message.contains("1 of 3 planned episodes have no record"), "{message}");
+        assert!(
+            message.contains("1 of 3 planned episodes have no record"),
+            "{message}"
+        );
         assert!(message.contains("close_box run 0 trial 2"), "{message}");
     }
 }

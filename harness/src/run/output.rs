@@ -146,14 +146,12 @@ pub fn create(dir: &Path) -> Result<(), Failure> {
             dir.display()
         )));
     }
-    std::fs::create_dir_all(dir).map_err(|e| {
-        Failure::Io(format!("--out {}: cannot create it: {e}", dir.display()))
-    })?;
+    std::fs::create_dir_all(dir)
+        .map_err(|e| Failure::Io(format!("--out {}: cannot create it: {e}", dir.display())))?;
     // Fail now, not after the first episode, if nothing can be written there.
     let probe = dir.join(".write-test");
-    std::fs::write(&probe, b"").map_err(|e| {
-        Failure::Io(format!("--out {}: cannot write there: {e}", dir.display()))
-    })?;
+    std::fs::write(&probe, b"")
+        .map_err(|e| Failure::Io(format!("--out {}: cannot write there: {e}", dir.display())))?;
     let _ = std::fs::remove_file(probe);
     Ok(())
 }

@@ -42,9 +42,9 @@ pub fn episode_seed(base: u64, task: &str, variation: usize, run: usize, trial: 
 pub fn plan(config: &RunConfig, shard: Option<Shard>) -> Result<Vec<PlannedEpisode>, Failure> {
     let mut all = Vec::new();
     for name in &config.tasks {
-        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
+        let task = tasks::lookup(name).map_err(Failure::Input)?;
         let variations: Vec<usize> = match &config.variation {
-            Some(v) => vec![crate::cli::list::find_variation(task.as_ref(), v)?],
+            Some(v) => vec![tasks::find_variation(task.as_ref(), v).map_err(Failure::Input)?],
             None => (0..task.variations()).collect(),
         };
         let action_mode = config
@@ -113,7 +113,13 @@ mod tests {
     fn seeds_match_the_committed_baselines() {
         assert_eq!(episode_seed(0, "close_box", 0, 0, 0), 5428567710338103090);
         assert_eq!(episode_seed(0, "close_box", 0, 0, 1), 4063613873225424908);
-        assert_eq!(episode_seed(0, "pick_and_place", 0, 0, 0), 11955906174369799935);
-        assert_eq!(episode_seed(0, "pick_and_place", 0, 0, 1), 1112155122361927000);
+        assert_eq!(
+            episode_seed(0, "pick_and_place", 0, 0, 0),
+            11955906174369799935
+        );
+        assert_eq!(
+            episode_seed(0, "pick_and_place", 0, 0, 1),
+            1112155122361927000
+        );
     }
 }

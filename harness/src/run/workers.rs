@@ -13,7 +13,7 @@ use results::{EpisodeRecord, Status};
 use super::config::{PolicySpec, RunConfig};
 use super::output::Adapter;
 use super::plan::PlannedEpisode;
-use crate::engine::{episode_start, EpisodeConfig, Env};
+use crate::engine::{episode_start, Env, EpisodeConfig};
 use crate::failure::Failure;
 use crate::recording::{McapSink, VideoSink};
 use crate::render::Renderer;
@@ -266,7 +266,10 @@ fn recording_name(p: &PlannedEpisode) -> String {
 }
 
 /// Why a worker cannot run episodes at all: every episode it takes becomes an error row.
-fn worker_setup(config: &RunConfig, rendering: bool) -> Result<(Box<dyn policy::Policy>, Env), String> {
+fn worker_setup(
+    config: &RunConfig,
+    rendering: bool,
+) -> Result<(Box<dyn policy::Policy>, Env), String> {
     let renderer = if rendering {
         let gpu = crate::render::gpu::open(None)
             .map_err(|e| format!("this worker could not open a renderer: {e}"))?;
@@ -326,7 +329,8 @@ pub fn run_all(
         std::fs::create_dir_all(&dir).map_err(|e| Failure::io(&dir, e))?;
     }
     let csv = out.join("episodes.csv");
-    let mut writer = EpisodeWriter::append(&csv).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
+    let mut writer =
+        EpisodeWriter::append(&csv).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
     let queue = Arc::new(Mutex::new(todo.iter().cloned().collect::<VecDeque<_>>()));
     let (send, receive) = mpsc::channel::<EpisodeRecord>();
     let mut progress = Progress::new(todo.len(), done);
@@ -344,7 +348,9 @@ pub fn run_all(
         }
         drop(send);
         for rec in receive {
-            writer.write(&rec).map_err(|e| Failure::Io(format!("cannot write {e}")))?;
+            writer
+                .write(&rec)
+                .map_err(|e| Failure::Io(format!("cannot write {e}")))?;
             progress.finished(&rec);
             fresh.push(rec);
         }

@@ -61,8 +61,7 @@ fn merged_mass(
     for other in (0..model.links.len()).filter(|&l| owner[l] == link) {
         if let Some(inertial) = &model.links[other].inertial {
             let r = inertial.origin.rotation.to_rotation_matrix();
-            let inertia: Matrix3<f64> =
-                r.matrix() * inertial.inertia * r.matrix().transpose();
+            let inertia: Matrix3<f64> = r.matrix() * inertial.inertia * r.matrix().transpose();
             let t = inertial.origin.translation.vector;
             let m = rapier3d::math::Matrix::from_cols_array(&[
                 inertia[(0, 0)] as f32,
@@ -123,6 +122,37 @@ fn joint_data(
     Ok((data, joint_axis, coord))
 }
 
+/// The collision shapes of the links merged into `link`'s body, attached to `handle` (massless:
+/// the body's mass is the links' inertials), finger pads with their own friction.
+fn add_colliders(
+    model: &robots::RobotModel,
+    owner: &[LinkId],
+    offset: &[Isometry3<f64>],
+    link: LinkId,
+    handle: RigidBodyHandle,
+    bodies: &mut RigidBodySet,
+    colliders: &mut ColliderSet,
+) -> Result<(), String> {
+    for other in (0..model.links.len()).filter(|&l| owner[l] == link) {
+        let is_finger = model.links[other].name.contains("finger");
+        for collision in &model.links[other].collisions {
+            let shape = robot_shape(&collision.geometry)
+                .map_err(|e| format!("link '{}': {e}", model.links[other].name))?;
+            let local = offset[other] * collision.origin * shape.1;
+            let collider = ColliderBuilder::new(shape.0)
+                .position(pose_to_rapier(&local))
+                .density(0.0)
+                .friction(if is_finger {
+                    PAD_FRICTION
+                } else {
+                    LINK_FRICTION
+                });
+            colliders.insert_with_parent(collider, handle, bodies);
+        }
+    }
+    Ok(())
+}
+
 impl PandaSim {
     pub fn build(
         bodies: &mut RigidBodySet,
@@ -169,23 +199,7 @@ impl PandaSim {
                     .can_sleep(false)
             };
             let handle = bodies.insert(builder.pose(pose));
-            for other in (0..model.links.len()).filter(|&l| owner[l] == link) {
-                let is_finger = model.links[other].name.contains("finger");
-                for collision in &model.links[other].collisions {
-                    let shape = robot_shape(&collision.geometry)
-                        .map_err(|e| format!("link '{}': {e}", model.links[other].name))?;
-                    let local = offset[other] * collision.origin * shape.1;
-                    let collider = ColliderBuilder::new(shape.0)
-                        .position(pose_to_rapier(&local))
-                        .density(0.0)
-                        .friction(if is_finger {
-                            PAD_FRICTION
-                        } else {
-                            LINK_FRICTION
-                        });
-                    colliders.insert_with_parent(collider, handle, bodies);
-                }
-            }
+            add_colliders(model, &owner, &offset, link, handle, bodies, colliders)?;
             handles[link] = Some(handle);
             robot_bodies.push(handle);
         }

@@ -89,6 +89,31 @@ pub struct RenderPart {
 /// Segmentation ids: robot link `i` is `1 + i`; scene body `j` is `SCENE_SEGMENT_BASE + j`.
 pub const SCENE_SEGMENT_BASE: u32 = 64;
 
+/// The scene's bodies in `physics`, and their index by name (a name given twice is an error).
+fn insert_bodies(
+    physics: &mut PhysicsWorld,
+    scene_bodies: &[tasks::Body],
+) -> Result<(Vec<SceneBody>, HashMap<String, usize>), SimError> {
+    let mut bodies = Vec::with_capacity(scene_bodies.len());
+    let mut body_index = HashMap::new();
+    for body in scene_bodies {
+        if body_index.insert(body.name.clone(), bodies.len()).is_some() {
+            return Err(SimError::InvalidScene(format!(
+                "two bodies are named '{}'",
+                body.name
+            )));
+        }
+        let handle = super::build::insert_body(physics, body)?;
+        bodies.push(SceneBody {
+            name: body.name.clone(),
+            handle,
+            graspable: body.graspable,
+            color: body.color,
+        });
+    }
+    Ok((bodies, body_index))
+}
+
 impl World {
     pub fn new(scene: &Scene, config: SimConfig) -> Result<World, SimError> {
         config.validate().map_err(SimError::InvalidScene)?;
@@ -102,23 +127,7 @@ impl World {
         )
         .map_err(SimError::InvalidScene)?;
 
-        let mut bodies = Vec::with_capacity(scene.bodies.len());
-        let mut body_index = HashMap::new();
-        for body in &scene.bodies {
-            if body_index.insert(body.name.clone(), bodies.len()).is_some() {
-                return Err(SimError::InvalidScene(format!(
-                    "two bodies are named '{}'",
-                    body.name
-                )));
-            }
-            let handle = super::build::insert_body(&mut physics, body)?;
-            bodies.push(SceneBody {
-                name: body.name.clone(),
-                handle,
-                graspable: body.graspable,
-                color: body.color,
-            });
-        }
+        let (bodies, body_index) = insert_bodies(&mut physics, &scene.bodies)?;
 
         let mut joints = Vec::new();
         let mut sockets = Vec::new();

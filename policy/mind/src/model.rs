@@ -90,7 +90,10 @@ pub const WEIGHTS_FILE: &str = "model.safetensors";
 /// `policy/checkpoints/mind-tiny` (beside this crate, `policy/mind/`).
 pub fn shipped_checkpoint() -> PathBuf {
     let crate_dir = Path::new(env!("CARGO_MANIFEST_DIR"));
-    crate_dir.parent().unwrap_or(crate_dir).join("checkpoints/mind-tiny")
+    crate_dir
+        .parent()
+        .unwrap_or(crate_dir)
+        .join("checkpoints/mind-tiny")
 }
 
 /// How a checkpoint stores its weights.

@@ -10,16 +10,16 @@ use std::path::{Path, PathBuf};
 use std::rc::Rc;
 use std::time::Instant;
 
-use clap::{Args, ValueEnum};
-use nalgebra::{Quaternion, UnitQuaternion};
-use burn::module::Module;
-use burn::optim::grad_clipping::GradientClippingConfig;
-use burn::optim::{AdamWConfig, GradientsParams};
-use burn::tensor::{Device, Tensor};
 use crate::config::{ActionSpace, MindConfig, STATE_DIM};
 use crate::layers::from_vec;
 use crate::model::{state_features, Mind};
 use crate::train::{autoencoder_losses, losses, Batch, LossValues, LossWeights};
+use burn::module::Module;
+use burn::optim::grad_clipping::GradientClippingConfig;
+use burn::optim::{AdamWConfig, GradientsParams};
+use burn::tensor::{Device, Tensor};
+use clap::{Args, ValueEnum};
+use nalgebra::{Quaternion, UnitQuaternion};
 use policy::ActionMode;
 use robots::random::{index, uniform, ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -662,10 +662,11 @@ fn save(
     state: &TrainState,
     out: &Path,
 ) -> Result<(), TrainError> {
-    mind.save(out).map_err(|e| TrainError::Input(e.to_string()))?;
-    optimizer
-        .save(out.join("optimizer.bpk"))
-        .map_err(|e| TrainError::Input(format!("{}: {e:?}", out.join("optimizer.bpk").display())))?;
+    mind.save(out)
+        .map_err(|e| TrainError::Input(e.to_string()))?;
+    optimizer.save(out.join("optimizer.bpk")).map_err(|e| {
+        TrainError::Input(format!("{}: {e:?}", out.join("optimizer.bpk").display()))
+    })?;
     let json = serde_json::to_string_pretty(state).expect("serialisable");
     std::fs::write(out.join("train_state.json"), json + "\n")
         .map_err(|e| TrainError::Input(format!("{}: {e}", out.display())))?;

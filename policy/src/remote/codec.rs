@@ -153,7 +153,10 @@ mod tests {
         let values = [0.5, -1.25, 3.0, 1e-3];
         let message = Value::Map(vec![
             (Value::String("state".into()), f32_array(&values, &[2, 2])),
-            (Value::String("image".into()), u8_array(&[1, 2, 3, 4, 5, 6], &[1, 2, 3])),
+            (
+                Value::String("image".into()),
+                u8_array(&[1, 2, 3, 4, 5, 6], &[1, 2, 3]),
+            ),
         ]);
         let decoded = decode(&encode(&message)).unwrap();
         let state = decode_array(get(&decoded, "state").unwrap()).unwrap();
@@ -163,7 +166,10 @@ mod tests {
             assert!((got - want).abs() < 1e-6);
         }
         let image = decode_array(get(&decoded, "image").unwrap()).unwrap();
-        assert_eq!((image.dtype.as_str(), image.shape.as_slice()), ("|u1", &[1, 2, 3][..]));
+        assert_eq!(
+            (image.dtype.as_str(), image.shape.as_slice()),
+            ("|u1", &[1, 2, 3][..])
+        );
         assert_eq!(image.values, [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]);
     }
 

@@ -60,20 +60,21 @@ impl Task for WipeWhiteboard {
     }
 
     fn build(&self, rng: &mut ChaCha8Rng, _variation: usize) -> Result<Episode, String> {
-        let ((board_pose, eraser_local, strokes), expert) = super::place_reachable(rng, self.name(), |rng| {
-            let board = on_table(
-                uniform(rng, 0.17, 0.30),
-                uniform(rng, -0.10, 0.10),
-                uniform(rng, -0.35, 0.35),
-            );
-            let eraser = Isometry3::new(
-                Vector3::new(uniform(rng, -0.08, 0.08), 0.185, BOARD_SIZE[2]),
-                Vector3::z() * uniform(rng, -0.2, 0.2),
-            );
-            let strokes = draw_strokes(rng);
-            let expert = plan(&board, &eraser, &strokes);
-            Some(((board, eraser, strokes), expert))
-        })?;
+        let ((board_pose, eraser_local, strokes), expert) =
+            super::place_reachable(rng, self.name(), |rng| {
+                let board = on_table(
+                    uniform(rng, 0.17, 0.30),
+                    uniform(rng, -0.10, 0.10),
+                    uniform(rng, -0.35, 0.35),
+                );
+                let eraser = Isometry3::new(
+                    Vector3::new(uniform(rng, -0.08, 0.08), 0.185, BOARD_SIZE[2]),
+                    Vector3::z() * uniform(rng, -0.2, 0.2),
+                );
+                let strokes = draw_strokes(rng);
+                let expert = plan(&board, &eraser, &strokes);
+                Some(((board, eraser, strokes), expert))
+            })?;
         let cells = cells_under(&strokes);
         let [bx, by, bz] = BOARD_SIZE;
         let board = Body::compound(

@@ -6,8 +6,8 @@ use std::time::Instant;
 use clap::Args;
 use serde::Serialize;
 
+use crate::engine::{episode_start, Env, EpisodeConfig};
 use crate::failure::Failure;
-use crate::engine::{episode_start, EpisodeConfig, Env};
 use crate::render::Renderer;
 use crate::rollout::rollout;
 
@@ -87,9 +87,12 @@ pub fn bench_episode(args: &EpisodeBenchArgs) -> Result<(), Failure> {
         .map(|r| format!("{} ({})", r.adapter().name, r.adapter().backend));
     let began = Instant::now();
     let mut figures = Vec::new();
-    let mut env = Env::new(EpisodeConfig::for_task(tasks::all()[0].as_ref(), None), renderer);
+    let mut env = Env::new(
+        EpisodeConfig::for_task(tasks::all()[0].as_ref(), None),
+        renderer,
+    );
     for name in &names {
-        let task = tasks::lookup(name).map_err(crate::failure::Failure::Input)?;
+        let task = tasks::lookup(name).map_err(Failure::Input)?;
         let mode = task.default_action_mode();
         let config = EpisodeConfig {
             cameras: cameras.clone(),
