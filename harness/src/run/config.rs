@@ -14,7 +14,8 @@ use crate::failure::Failure;
 use crate::sim::GraspMode;
 
 /// The policy of a run, resolved and checked.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "StoredPolicy", into = "StoredPolicy")]
 pub enum PolicySpec {
     /// The scripted expert (privileged: it reads the task's plan).
     Expert,
@@ -85,13 +86,14 @@ impl PolicySpec {
 }
 
 /// What makes two runs the same experiment: `--resume` and `merge` require these to be equal,
-/// and `harness nightly` re-runs a baseline from it. `run.json` and baselines store it in the
-/// flat form of [`RunConfigFile`].
+/// and `harness nightly` re-runs a baseline from it. `run.json` and the committed baselines store
+/// it as it serialises (the policy's fields flat beside the others, the layout since the first
+/// run folders, so that old folders resume and baselines re-run).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(try_from = "RunConfigFile", into = "RunConfigFile")]
 pub struct RunConfig {
     /// Task names, each checked.
     pub tasks: Vec<String>,
+    #[serde(flatten)]
     pub policy: PolicySpec,
     pub trials: usize,
     pub runs: usize,
@@ -106,47 +108,34 @@ pub struct RunConfig {
     pub grasp: GraspMode,
     pub continue_after_success: bool,
     /// What is recorded of each episode.
+    #[serde(default)]
     pub record: Option<Record>,
 }
 
-/// [`RunConfig`] as `run.json` and committed baselines store it (the layout since the first
-/// run folders, so that old folders resume and baselines re-run).
+/// A [`PolicySpec`] as `run.json` stores it: the `--policy` name and the fields only MinD or a
+/// remote policy fill.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct RunConfigFile {
-    pub tasks: Vec<String>,
-    pub policy: String,
-    pub checkpoint: Option<PathBuf>,
-    pub checkpoint_hash: String,
+struct StoredPolicy {
+    policy: String,
+    checkpoint: Option<PathBuf>,
+    checkpoint_hash: String,
     #[serde(default)]
-    pub random_init: Option<String>,
+    random_init: Option<String>,
     #[serde(default)]
-    pub intervention: Option<String>,
+    intervention: Option<String>,
     #[serde(default)]
-    pub remote: Option<RemoteConfig>,
-    pub trials: usize,
-    pub runs: usize,
-    pub seed: u64,
-    pub variation: Option<String>,
-    pub max_steps: Option<usize>,
-    pub action_mode: Option<ActionMode>,
-    pub cameras: Vec<String>,
-    pub image_size: u32,
-    pub grasp: GraspMode,
-    pub continue_after_success: bool,
-    #[serde(default)]
-    pub record: Option<Record>,
+    remote: Option<RemoteConfig>,
 }
 
-impl From<RunConfig> for RunConfigFile {
-    fn from(c: RunConfig) -> RunConfigFile {
-        let policy = c.policy.name().to_string();
-        let (mind, remote) = match c.policy {
+impl From<PolicySpec> for StoredPolicy {
+    fn from(spec: PolicySpec) -> StoredPolicy {
+        let policy = spec.name().to_string();
+        let (mind, remote) = match spec {
             PolicySpec::Mind(mind) => (Some(mind), None),
             PolicySpec::Remote(remote) => (None, Some(remote)),
             _ => (None, None),
         };
-        RunConfigFile {
-            tasks: c.tasks,
+        StoredPolicy {
             policy,
             checkpoint: mind.as_ref().and_then(|m| m.checkpoint.clone()),
             checkpoint_hash: mind
@@ -156,26 +145,15 @@ impl From<RunConfig> for RunConfigFile {
             random_init: mind.as_ref().and_then(|m| m.random_init.clone()),
             intervention: mind.and_then(|m| m.intervention),
             remote,
-            trials: c.trials,
-            runs: c.runs,
-            seed: c.seed,
-            variation: c.variation,
-            max_steps: c.max_steps,
-            action_mode: c.action_mode,
-            cameras: c.cameras,
-            image_size: c.image_size,
-            grasp: c.grasp,
-            continue_after_success: c.continue_after_success,
-            record: c.record,
         }
     }
 }
 
-impl TryFrom<RunConfigFile> for RunConfig {
+impl TryFrom<StoredPolicy> for PolicySpec {
     type Error = String;
 
-    fn try_from(f: RunConfigFile) -> Result<RunConfig, String> {
-        let policy = match f.policy.as_str() {
+    fn try_from(f: StoredPolicy) -> Result<PolicySpec, String> {
+        Ok(match f.policy.as_str() {
             "expert" => PolicySpec::Expert,
             "random" => PolicySpec::Random,
             "zero" => PolicySpec::Zero,
@@ -190,21 +168,6 @@ impl TryFrom<RunConfigFile> for RunConfig {
                     .ok_or("policy \"remote\" without its server settings (\"remote\")")?,
             ),
             other => return Err(format!("unknown policy {other:?}")),
-        };
-        Ok(RunConfig {
-            tasks: f.tasks,
-            policy,
-            trials: f.trials,
-            runs: f.runs,
-            seed: f.seed,
-            variation: f.variation,
-            max_steps: f.max_steps,
-            action_mode: f.action_mode,
-            cameras: f.cameras,
-            image_size: f.image_size,
-            grasp: f.grasp,
-            continue_after_success: f.continue_after_success,
-            record: f.record,
         })
     }
 }
