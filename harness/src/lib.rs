@@ -8,7 +8,7 @@
 //!   [`recording`]: the sinks (MCAP, GIF, demonstrations);
 //! - [`run`]: evaluation runs from a typed [`run::config::RunConfig`]: plans, workers, run folders,
 //!   merging;
-//! - [`bench`]: the measurements of `harness bench sim` and `harness bench render`;
+//! - [`bench`]: the measurements of `harness bench` (sim, render, episode, policy);
 //! - [`serve`]: the policy server of `harness serve` (openpi's protocol).
 //!
 //! Its clients: [`cli`], one thin file per subcommand of the `harness` binary. [`failure`]: how a

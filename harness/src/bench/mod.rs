@@ -2,6 +2,8 @@
 //! (the anchor scene of `../shared/anchors/README.md`, timed the way the PyBullet and MuJoCo
 //! anchors are).
 
+pub mod episode;
+pub mod policy;
 pub mod render;
 pub mod sim;
 

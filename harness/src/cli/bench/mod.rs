@@ -2,7 +2,7 @@
 //! measurements are `crate::bench`.
 
 pub mod episode;
-pub mod mind_policy;
+pub mod policy;
 
 use clap::{Args, Subcommand};
 
@@ -27,7 +27,7 @@ pub enum BenchCommand {
     /// MinD's latency per call split into LoDiff-Visual, DiffMatcher and HiDiff-Policy, with
     /// parameter counts and the policy rates with a full re-plan every step and with chunks:
     /// `harness bench policy --policy mind --config tiny|small|base`.
-    Policy(mind_policy::PolicyBenchArgs),
+    Policy(policy::PolicyBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -62,7 +62,7 @@ pub fn run(command: BenchCommand) -> Result<(), Failure> {
     match command {
         BenchCommand::Render(args) => bench_render(&args),
         BenchCommand::Episode(args) => episode::bench_episode(&args),
-        BenchCommand::Policy(args) => mind_policy::bench_policy(&args),
+        BenchCommand::Policy(args) => policy::bench_policy(&args),
         BenchCommand::Sim(args) => {
             if args.repeats == 0 || !(args.seconds.is_finite() && args.seconds > 0.0) {
                 return Err(Failure::Input(

@@ -1,73 +1,46 @@
-//! `harness bench policy`: MinD's latency per call, split into its stages (LoDiff-Visual's single
-//! step, DiffMatcher, HiDiff-Policy's guided DDIM), with parameter counts and the control rates
-//! they allow with a full re-plan every step and with chunked execution.
+//! `harness bench policy`: MinD's latency per call split into its stages, with parameter counts
+//! and the policy rates with a full re-plan every step and with chunked execution.
 
-use std::path::PathBuf;
 use std::time::Instant;
 
-use clap::Args;
-use mind::config::{MindConfig, PRESETS};
 use mind::model::Mind;
-use policy::{ActionMode, Image, RobotState};
+use policy::{Image, RobotState};
 use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::Serialize;
 
-use crate::failure::Failure;
+#[derive(Debug, Serialize)]
+pub struct Stage {
+    pub name: &'static str,
+    pub parameters: usize,
+    pub median_ms: f64,
+    pub min_ms: f64,
+    pub max_ms: f64,
+}
 
-#[derive(Debug, Args)]
-pub struct PolicyBenchArgs {
-    /// The policy to time (MinD is the only in-process network).
-    #[arg(long, default_value = "mind")]
-    pub policy: String,
-    /// The preset, built with random weights: tiny, small (MinD-S, DiT-S) or base (MinD-B, DiT-B).
-    #[arg(long, default_value = "tiny", conflicts_with = "checkpoint")]
-    pub config: String,
-    /// Time a checkpoint's model instead of a preset.
-    #[arg(long, value_name = "DIR")]
-    pub checkpoint: Option<PathBuf>,
-    /// Timed calls of each stage; the figures are their median (min and max shown).
-    #[arg(long, default_value_t = 10)]
+#[derive(Debug, Serialize)]
+pub struct Report {
+    pub what: String,
+    pub model: String,
+    pub random_init: bool,
+    pub threads: usize,
     pub calls: usize,
-    /// Untimed calls first (allocations, caches).
-    #[arg(long, default_value_t = 2)]
-    pub warmup: usize,
-    #[arg(long)]
-    pub json: bool,
-}
-
-#[derive(Debug, Serialize)]
-struct Stage {
-    name: &'static str,
-    parameters: usize,
-    median_ms: f64,
-    min_ms: f64,
-    max_ms: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct Report {
-    what: String,
-    model: String,
-    random_init: bool,
-    threads: usize,
-    calls: usize,
-    ddim_steps: usize,
-    cfg_scale: f64,
-    chunk: usize,
-    execute_steps: usize,
-    lodiff_refresh_every: usize,
-    parameters_total: usize,
+    pub ddim_steps: usize,
+    pub cfg_scale: f64,
+    pub chunk: usize,
+    pub execute_steps: usize,
+    pub lodiff_refresh_every: usize,
+    pub parameters_total: usize,
     /// Once per episode (the instruction does not change).
-    text_encoder: Stage,
-    stages: Vec<Stage>,
+    pub text_encoder: Stage,
+    pub stages: Vec<Stage>,
     /// LoDiff + DiffMatcher + HiDiff, medians summed: one action chunk from a new observation.
-    full_replan_ms: f64,
+    pub full_replan_ms: f64,
     /// Policy steps per second when every step re-plans (LoDiff, matcher and HiDiff each step).
-    full_replan_hz: f64,
+    pub full_replan_hz: f64,
     /// Policy steps per second with the config's chunked execution: HiDiff every
     /// `execute_steps`, LoDiff at most every `lodiff_refresh_every`.
-    chunked_hz: f64,
-    reference: &'static str,
+    pub chunked_hz: f64,
+    pub reference: &'static str,
 }
 
 fn median_ms(mut samples: Vec<f64>) -> (f64, f64, f64) {
@@ -107,31 +80,9 @@ fn calls_per_action(execute: usize, refresh: usize) -> (f64, f64) {
     (lodiff as f64 / steps as f64, hidiff as f64 / steps as f64)
 }
 
-pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
-    if args.policy != "mind" {
-        return Err(Failure::Input(format!(
-            "--policy {}: bench policy times MinD's networks; `harness bench episode` times the \
-             whole loop of the expert",
-            args.policy
-        )));
-    }
-    if args.calls == 0 {
-        return Err(Failure::Input("--calls must be at least 1".into()));
-    }
-    let mind = match &args.checkpoint {
-        Some(dir) => Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?,
-        None => {
-            let config =
-                MindConfig::preset(&args.config, ActionMode::EeDelta).ok_or_else(|| {
-                    Failure::Input(format!(
-                        "--config '{}': the presets are {}",
-                        args.config,
-                        PRESETS.join(", ")
-                    ))
-                })?;
-            Mind::random_init(config, 0).map_err(|e| Failure::Input(e.to_string()))?
-        }
-    };
+/// `calls` timed calls (after `warmup` untimed ones) of each of `mind`'s stages on a synthetic
+/// frame and state.
+pub fn measure(mind: &Mind, calls: usize, warmup: usize) -> Report {
     let config = &mind.config;
     let side = config.image_size as u32;
     // Content does not change the work; a fixed pattern keeps the figures reproducible.
@@ -152,7 +103,6 @@ pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
     };
     let mut rng = ChaCha8Rng::seed_from_u64(0);
     let instruction = "close the lid on the box";
-    let (calls, warmup) = (args.calls, args.warmup);
     let counts = mind.parameter_counts();
 
     let text_ms = time(calls, warmup, || {
@@ -206,54 +156,5 @@ pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
         chunked_hz: 1e3 / per_action_ms,
         reference: "paper: MinD-S 11.3 FPS on an RTX 4090 (Table 2)",
     };
-    if args.json {
-        println!(
-            "{}",
-            serde_json::to_string_pretty(&report).expect("serialisable")
-        );
-        return Ok(());
-    }
-    println!(
-        "MinD {} on {} threads; median of {} calls after {} warm-up{}",
-        report.model,
-        report.threads,
-        calls,
-        warmup,
-        if mind.random_init {
-            " (random weights: timing only)"
-        } else {
-            ""
-        }
-    );
-    println!(
-        "{:<16} {:>12} {:>10} {:>10} {:>10}",
-        "stage", "parameters", "median ms", "min ms", "max ms"
-    );
-    for s in std::iter::once(&report.text_encoder).chain(&report.stages) {
-        println!(
-            "{:<16} {:>12} {:>10.2} {:>10.2} {:>10.2}",
-            s.name, s.parameters, s.median_ms, s.min_ms, s.max_ms
-        );
-    }
-    println!(
-        "HiDiff: {} DDIM steps, CFG {} ({} rows per DiT call), chunk {}",
-        report.ddim_steps,
-        report.cfg_scale,
-        if report.cfg_scale == 1.0 { 1 } else { 2 },
-        report.chunk
-    );
-    println!(
-        "full re-plan every step: {:.1} ms = {:.1} Hz; chunked (execute {} of {}, LoDiff every >= {} steps): {:.1} Hz policy steps",
-        full,
-        report.full_replan_hz,
-        report.execute_steps,
-        report.chunk,
-        report.lodiff_refresh_every,
-        report.chunked_hz
-    );
-    println!(
-        "{} parameters in all (text encoder once per episode, not in the rates); {}",
-        report.parameters_total, report.reference
-    );
-    Ok(())
+    report
 }

@@ -1,0 +1,110 @@
+//! `harness bench policy`: MinD's latency per call split into its stages (LoDiff-Visual's single
+//! step, DiffMatcher, HiDiff-Policy's guided DDIM), measured by `crate::bench::policy`.
+
+use std::path::PathBuf;
+
+use clap::Args;
+use mind::config::{MindConfig, PRESETS};
+use mind::model::Mind;
+use policy::ActionMode;
+
+use crate::failure::Failure;
+
+#[derive(Debug, Args)]
+pub struct PolicyBenchArgs {
+    /// The policy to time (MinD is the only in-process network).
+    #[arg(long, default_value = "mind")]
+    pub policy: String,
+    /// The preset, built with random weights: tiny, small (MinD-S, DiT-S) or base (MinD-B, DiT-B).
+    #[arg(long, default_value = "tiny", conflicts_with = "checkpoint")]
+    pub config: String,
+    /// Time a checkpoint's model instead of a preset.
+    #[arg(long, value_name = "DIR")]
+    pub checkpoint: Option<PathBuf>,
+    /// Timed calls of each stage; the figures are their median (min and max shown).
+    #[arg(long, default_value_t = 10)]
+    pub calls: usize,
+    /// Untimed calls first (allocations, caches).
+    #[arg(long, default_value_t = 2)]
+    pub warmup: usize,
+    #[arg(long)]
+    pub json: bool,
+}
+
+pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
+    if args.policy != "mind" {
+        return Err(Failure::Input(format!(
+            "--policy {}: bench policy times MinD's networks; `harness bench episode` times the \
+             whole loop of the expert",
+            args.policy
+        )));
+    }
+    if args.calls == 0 {
+        return Err(Failure::Input("--calls must be at least 1".into()));
+    }
+    let mind = match &args.checkpoint {
+        Some(dir) => Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?,
+        None => {
+            let config =
+                MindConfig::preset(&args.config, ActionMode::EeDelta).ok_or_else(|| {
+                    Failure::Input(format!(
+                        "--config '{}': the presets are {}",
+                        args.config,
+                        PRESETS.join(", ")
+                    ))
+                })?;
+            Mind::random_init(config, 0).map_err(|e| Failure::Input(e.to_string()))?
+        }
+    };
+    let report = crate::bench::policy::measure(&mind, args.calls, args.warmup);
+    if args.json {
+        println!(
+            "{}",
+            serde_json::to_string_pretty(&report).expect("serialisable")
+        );
+        return Ok(());
+    }
+    println!(
+        "MinD {} on {} threads; median of {} calls after {} warm-up{}",
+        report.model,
+        report.threads,
+        args.calls,
+        args.warmup,
+        if mind.random_init {
+            " (random weights: timing only)"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "{:<16} {:>12} {:>10} {:>10} {:>10}",
+        "stage", "parameters", "median ms", "min ms", "max ms"
+    );
+    for s in std::iter::once(&report.text_encoder).chain(&report.stages) {
+        println!(
+            "{:<16} {:>12} {:>10.2} {:>10.2} {:>10.2}",
+            s.name, s.parameters, s.median_ms, s.min_ms, s.max_ms
+        );
+    }
+    println!(
+        "HiDiff: {} DDIM steps, CFG {} ({} rows per DiT call), chunk {}",
+        report.ddim_steps,
+        report.cfg_scale,
+        if report.cfg_scale == 1.0 { 1 } else { 2 },
+        report.chunk
+    );
+    println!(
+        "full re-plan every step: {:.1} ms = {:.1} Hz; chunked (execute {} of {}, LoDiff every >= {} steps): {:.1} Hz policy steps",
+        report.full_replan_ms,
+        report.full_replan_hz,
+        report.execute_steps,
+        report.chunk,
+        report.lodiff_refresh_every,
+        report.chunked_hz
+    );
+    println!(
+        "{} parameters in all (text encoder once per episode, not in the rates); {}",
+        report.parameters_total, report.reference
+    );
+    Ok(())
+}
