@@ -110,6 +110,8 @@ struct Active {
     settled_steps: u64,
     steps: usize,
     renders: bool,
+    /// The configured cameras at the configured size (built once per episode, not per step).
+    requests: Vec<CameraRequest>,
 }
 
 /// One task episode's world, its cameras and its step counter; reused across episodes (the
@@ -202,7 +204,19 @@ impl Env {
                 .map_err(|e| EnvError::Render(e.to_string()))?;
             self.times.render += t.elapsed().as_secs_f64();
         }
+        let size = self.config.image_size;
+        let requests = self
+            .config
+            .cameras
+            .iter()
+            .map(|name| CameraRequest {
+                name: name.clone(),
+                width: size,
+                height: size,
+            })
+            .collect();
         self.active = Some(Active {
+            requests,
             settled_time: world.time(),
             settled_steps: world.physics_steps(),
             episode,
@@ -252,19 +266,9 @@ impl Env {
         let Some(renderer) = self.renderer.as_mut().filter(|_| a.renders) else {
             return Ok(Vec::new());
         };
-        let cameras: Vec<CameraRequest> = self
-            .config
-            .cameras
-            .iter()
-            .map(|name| CameraRequest {
-                name: name.clone(),
-                width: size,
-                height: size,
-            })
-            .collect();
         let t = Instant::now();
         let frames = renderer
-            .render(&a.world, &cameras, Outputs::RGB)
+            .render(&a.world, &a.requests, Outputs::RGB)
             .map_err(|e| EnvError::Render(e.to_string()))?;
         self.times.render += t.elapsed().as_secs_f64();
         Ok(frames

@@ -40,13 +40,22 @@ impl RolloutResult {
     /// An episode that ended with `message` before (or instead of) running.
     pub fn failed(message: String) -> RolloutResult {
         RolloutResult {
+            status: Status::Error,
+            error: Some(message),
+            ..RolloutResult::not_started()
+        }
+    }
+
+    /// Nothing run yet: no step, no success, a timeout unless something changes it.
+    fn not_started() -> RolloutResult {
+        RolloutResult {
             success_once: false,
             success_at_end: false,
             first_success_step: None,
             steps: 0,
             control_steps: 0,
-            status: Status::Error,
-            error: Some(message),
+            status: Status::Timeout,
+            error: None,
             progress: None,
             rejected_actions: 0,
             sim_time: 0.0,
@@ -99,9 +108,7 @@ pub fn rollout(
     sinks: &mut [&mut dyn EpisodeSink],
 ) -> RolloutResult {
     let began = Instant::now();
-    let mut result = RolloutResult::failed(String::new());
-    result.status = Status::Timeout;
-    result.error = None;
+    let mut result = RolloutResult::not_started();
     let fail = |mut result: RolloutResult, env: &Env, message: String| {
         let times = env.times();
         result.physics_seconds = times.physics;
@@ -123,8 +130,7 @@ pub fn rollout(
             return fail(result, env, format!("{}: {e}", sink.part()));
         }
     }
-    let (max_steps, continue_after) = (env.config().max_steps, env.config().continue_after_success);
-    while result.steps < max_steps {
+    while result.steps < env.config().max_steps {
         let observation = match env.observe() {
             Ok(o) => o,
             Err(e) => return fail(result, env, e.to_string()),
@@ -158,7 +164,7 @@ pub fn rollout(
             result.success_once = true;
             result.first_success_step = Some(result.steps);
         }
-        if outcome.success && !continue_after {
+        if outcome.done {
             break;
         }
     }

@@ -17,7 +17,7 @@ use std::io::{Read, Write};
 use std::net::{TcpListener, TcpStream};
 use std::time::Instant;
 
-use mind::policy::{MindPolicy, Weights};
+use mind::policy::MindPolicy;
 use policy::remote::codec::{decode, decode_array, encode, f32_array, get};
 use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
 use rmpv::Value;
@@ -25,7 +25,7 @@ use tungstenite::protocol::frame::coding::CloseCode;
 use tungstenite::protocol::CloseFrame;
 use tungstenite::Message;
 
-use crate::run::config::{MindSpec, PolicySpec};
+use crate::run::config::PolicySpec;
 
 /// What a server serves.
 #[derive(Debug, Clone, PartialEq)]
@@ -217,44 +217,20 @@ fn session(config: &ServeConfig) -> Result<Session, String> {
             })
         }
     };
-    let (weights, own_modes) = mind_weights(spec)?;
-    let mode = match (forced, own_modes.as_slice()) {
+    // Random weights for a connection are drawn from seed 0.
+    let weights = crate::run::policies::mind_weights(spec, 0);
+    let policy = MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
+    let mode = match (forced, policy.checkpoint_modes().as_slice()) {
         (Some(mode), _) => mode,
         (None, [only]) => *only,
         (None, _) => ActionMode::EeDelta,
     };
-    let policy = MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
     Ok(Session {
         policy: Some(policy),
         mode,
         episode: None,
         step: 0,
     })
-}
-
-/// MinD's weights for a connection and the action modes its checkpoint has models for (none for
-/// random weights, drawn from seed 0).
-fn mind_weights(spec: &MindSpec) -> Result<(Weights, Vec<ActionMode>), String> {
-    match (&spec.checkpoint, &spec.random_init) {
-        (None, Some(preset)) => Ok((
-            Weights::RandomInit {
-                preset: preset.clone(),
-                seed: 0,
-            },
-            Vec::new(),
-        )),
-        (dir, _) => {
-            let dir = dir.clone().unwrap_or_else(mind::model::shipped_checkpoint);
-            let modes = checkpoint_modes(&dir)?;
-            Ok((Weights::Checkpoint(dir), modes))
-        }
-    }
-}
-
-/// The action modes of a checkpoint's models.
-fn checkpoint_modes(dir: &std::path::Path) -> Result<Vec<ActionMode>, String> {
-    let models = mind::model::Mind::load_all(dir).map_err(|e| e.to_string())?;
-    Ok(models.iter().map(|m| m.config.actions.mode).collect())
 }
 
 fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
@@ -334,6 +310,7 @@ pub fn serve(listener: TcpListener, config: &ServeConfig) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::run::config::MindSpec;
     use policy::remote::codec::u8_array;
 
     fn serving(checkpoint: &std::path::Path) -> ServeConfig {

@@ -153,11 +153,7 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
     } else {
         Some(read_baseline(&args.baseline)?)
     };
-    let workers = match args.workers {
-        Some(0) => return Err(Failure::Input("--workers must be at least 1".into())),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let workers = crate::run::worker_count(args.workers)?;
     // The baseline's own experiment, restricted to the suite's tasks: its typed configuration,
     // not a command line rebuilt from it.
     let config = match &baseline {

@@ -7,11 +7,7 @@ use crate::run::{config, output, Evaluation};
 
 /// The evaluation the options describe: a new run, or the one `--resume` names.
 pub fn evaluation(args: RunArgs) -> Result<Evaluation, Failure> {
-    let workers = match args.workers {
-        Some(0) => return Err(Failure::Input("--workers must be at least 1".into())),
-        Some(n) => n,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let workers = crate::run::worker_count(args.workers)?;
     if let Some(dir) = &args.resume {
         if args.defines_experiment() {
             return Err(Failure::Input(format!(

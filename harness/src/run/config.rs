@@ -78,11 +78,6 @@ impl PolicySpec {
             _ => "",
         }
     }
-
-    /// Whether the policy reads camera images (without building it).
-    pub fn uses_images(&self) -> bool {
-        matches!(self, PolicySpec::Mind(_) | PolicySpec::Remote(_))
-    }
 }
 
 /// What makes two runs the same experiment: `--resume` and `merge` require these to be equal,

@@ -27,6 +27,15 @@ use crate::failure::Failure;
 use config::{RunConfig, Shard};
 use plan::PlannedEpisode;
 
+/// `--workers`: at least 1; by default one per core.
+pub fn worker_count(requested: Option<usize>) -> Result<usize, Failure> {
+    match requested {
+        Some(0) => Err(Failure::Input("--workers must be at least 1".into())),
+        Some(n) => Ok(n),
+        None => Ok(std::thread::available_parallelism().map_or(1, |n| n.get())),
+    }
+}
+
 /// An evaluation ready to run: the experiment, the slice of it, where it goes, what is done.
 #[derive(Debug, Clone)]
 pub struct Evaluation {

@@ -3,7 +3,7 @@
 use mind::policy::{Intervention, MindPolicy, Weights};
 use policy::Policy;
 
-use super::config::PolicySpec;
+use super::config::{MindSpec, PolicySpec};
 use crate::failure::Failure;
 
 /// A fresh policy for one worker (MinD loads its checkpoint, or draws its random weights from the
@@ -17,14 +17,7 @@ pub fn make(spec: &PolicySpec, seed: u64) -> Result<Box<dyn Policy>, Failure> {
             policy::remote::client::RemotePolicy::new(remote.clone()).map_err(Failure::Input)?,
         ),
         PolicySpec::Mind(spec) => {
-            let weights = match (&spec.checkpoint, &spec.random_init) {
-                (Some(dir), _) => Weights::Checkpoint(dir.clone()),
-                (None, Some(preset)) => Weights::RandomInit {
-                    preset: preset.clone(),
-                    seed,
-                },
-                (None, None) => Weights::Checkpoint(mind::model::shipped_checkpoint()),
-            };
+            let weights = mind_weights(spec, seed);
             let intervention = spec
                 .intervention
                 .as_deref()
@@ -36,4 +29,17 @@ pub fn make(spec: &PolicySpec, seed: u64) -> Result<Box<dyn Policy>, Failure> {
             Box::new(mind)
         }
     })
+}
+
+/// MinD's weights: the checkpoint (the shipped one by default), or random weights of the preset
+/// drawn from `seed`.
+pub fn mind_weights(spec: &MindSpec, seed: u64) -> Weights {
+    match (&spec.checkpoint, &spec.random_init) {
+        (Some(dir), _) => Weights::Checkpoint(dir.clone()),
+        (None, Some(preset)) => Weights::RandomInit {
+            preset: preset.clone(),
+            seed,
+        },
+        (None, None) => Weights::Checkpoint(mind::model::shipped_checkpoint()),
+    }
 }

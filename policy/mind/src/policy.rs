@@ -156,6 +156,15 @@ impl MindPolicy {
         self.models.get(self.active)
     }
 
+    /// The action modes of the loaded checkpoint's models (none for random weights, which are
+    /// built for whatever mode an episode asks).
+    pub fn checkpoint_modes(&self) -> Vec<ActionMode> {
+        match self.weights {
+            Weights::Checkpoint(_) => self.models.iter().map(|m| m.config.actions.mode).collect(),
+            Weights::RandomInit { .. } => Vec::new(),
+        }
+    }
+
     /// The stage timings of the episode so far.
     pub fn times(&self) -> Option<&StageTimes> {
         self.episode.as_ref().map(|e| &e.times)
