@@ -219,7 +219,7 @@ fn session(config: &ServeConfig) -> Result<Session, String> {
     };
     // Random weights for a connection are drawn from seed 0.
     let weights = crate::run::policies::mind_weights(spec, 0);
-    let policy = MindPolicy::new(weights, None).map_err(|e| e.to_string())?;
+    let policy = MindPolicy::new(weights, None, spec.device).map_err(|e| e.to_string())?;
     let mode = match (forced, policy.checkpoint_modes().as_slice()) {
         (Some(mode), _) => mode,
         (None, [only]) => *only,

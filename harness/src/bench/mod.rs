@@ -3,6 +3,7 @@
 //! anchors are).
 
 pub mod episode;
+pub mod networks;
 pub mod policy;
 pub mod render;
 pub mod sim;

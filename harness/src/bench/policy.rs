@@ -3,6 +3,8 @@
 
 use std::time::Instant;
 
+use mind::config::MindConfig;
+use mind::device::MindDevice;
 use mind::model::Mind;
 use policy::{Image, RobotState};
 use robots::random::{ChaCha8Rng, SeedableRng};
@@ -22,6 +24,10 @@ pub struct Report {
     pub what: String,
     pub model: String,
     pub random_init: bool,
+    /// `cpu`, `wgpu` or `cuda`.
+    pub device: MindDevice,
+    /// The device in words (the CPU's thread count).
+    pub device_detail: String,
     pub threads: usize,
     pub calls: usize,
     pub ddim_steps: usize,
@@ -41,6 +47,14 @@ pub struct Report {
     /// `execute_steps`, LoDiff at most every `lodiff_refresh_every`.
     pub chunked_hz: f64,
     pub reference: &'static str,
+    /// The model's full configuration (what `scripts/bench_mind_torch.py` rebuilds).
+    pub config: MindConfig,
+    /// Each network alone, inference and a training step (`--networks`).
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub networks: Vec<super::networks::Network>,
+    /// The training batch of `networks`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub train_batch: Option<usize>,
 }
 
 fn median_ms(mut samples: Vec<f64>) -> (f64, f64, f64) {
@@ -82,7 +96,7 @@ fn calls_per_action(execute: usize, refresh: usize) -> (f64, f64) {
 
 /// `calls` timed calls (after `warmup` untimed ones) of each of `mind`'s stages on a synthetic
 /// frame and state.
-pub fn measure(mind: &Mind, calls: usize, warmup: usize) -> Report {
+pub fn measure(mind: &Mind, device: MindDevice, calls: usize, warmup: usize) -> Report {
     let config = &mind.config;
     let side = config.image_size as u32;
     // Content does not change the work; a fixed pattern keeps the figures reproducible.
@@ -132,12 +146,17 @@ pub fn measure(mind: &Mind, calls: usize, warmup: usize) -> Report {
     let (lodiff_rate, hidiff_rate) =
         calls_per_action(config.hidiff.execute_steps, config.lodiff.refresh_every);
     let per_action_ms = lodiff_rate * (lodiff_ms.0 + matcher_ms.0) + hidiff_rate * hidiff_ms.0;
+    let threads = mind::device::cpu_threads();
     let report = Report {
-        what: "MinD latency per call on a synthetic 128x128 frame, one thread pool (burn flex)"
-            .into(),
+        what: format!(
+            "MinD latency per call on a synthetic {side}x{side} frame, read back to the CPU \
+             (device {device})"
+        ),
         model: format!("{} ({})", config.name, mind.provenance),
         random_init: mind.random_init,
-        threads: std::thread::available_parallelism().map_or(1, |n| n.get()),
+        device,
+        device_detail: format!("{device}: {}", mind::device::describe(&mind.device)),
+        threads,
         calls,
         ddim_steps: config.hidiff.ddim_steps,
         cfg_scale: config.hidiff.cfg_scale,
@@ -155,6 +174,9 @@ pub fn measure(mind: &Mind, calls: usize, warmup: usize) -> Report {
         full_replan_hz: 1e3 / full,
         chunked_hz: 1e3 / per_action_ms,
         reference: "paper: MinD-S 11.3 FPS on an RTX 4090 (Table 2)",
+        config: config.clone(),
+        networks: Vec::new(),
+        train_batch: None,
     };
     report
 }

@@ -5,6 +5,7 @@ use std::net::TcpListener;
 use std::path::PathBuf;
 
 use clap::Args;
+use mind::device::MindDevice;
 
 use crate::failure::Failure;
 use crate::run::args::RunArgs;
@@ -32,6 +33,9 @@ pub struct ServeArgs {
     /// with a model per mode (the shipped one) and for random weights].
     #[arg(long)]
     pub action_mode: Option<String>,
+    /// Where MinD computes: cpu, wgpu or cuda (see `harness run --help`) [default: cpu].
+    #[arg(long, value_name = "DEVICE")]
+    pub device: Option<MindDevice>,
     /// Stop after this many connections (for tests) [default: serve forever].
     #[arg(long)]
     pub connections: Option<usize>,
@@ -50,6 +54,7 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
         checkpoint: args.checkpoint.clone(),
         random_init: args.random_init,
         mind_config: args.random_init.then(|| args.mind_config.clone()),
+        device: args.device,
         ..RunArgs::default()
     })?;
     let config = ServeConfig {

@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::Args;
+use mind::device::MindDevice;
 use serde::{Deserialize, Serialize};
 
 use crate::failure::Failure;
@@ -39,6 +40,11 @@ pub struct RunArgs {
     /// random-latent, freeze-lodiff or swap-instruction=TEXT.
     #[arg(long, value_name = "WHAT")]
     pub intervention: Option<String>,
+    /// Where MinD computes: cpu (burn's flex backend), wgpu (a Vulkan, Metal or DX12 GPU) or cuda
+    /// (a build with --features cuda). An episode is a pure function of its seed on one device;
+    /// devices differ in the last bits [default: cpu].
+    #[arg(long, value_name = "DEVICE")]
+    pub device: Option<MindDevice>,
     /// The policy server of --policy remote: ws://HOST:PORT (openpi's websocket + msgpack-numpy
     /// protocol).
     #[arg(long, value_name = "URL")]

@@ -5,6 +5,7 @@
 
 use std::path::PathBuf;
 
+use mind::device::MindDevice;
 use policy::remote::client::RemoteConfig;
 use policy::ActionMode;
 use serde::{Deserialize, Serialize};
@@ -40,6 +41,8 @@ pub struct MindSpec {
     pub random_init: Option<String>,
     /// The causal intervention, as given to `--intervention` (checked when resolved).
     pub intervention: Option<String>,
+    /// Where MinD computes.
+    pub device: MindDevice,
 }
 
 impl PolicySpec {
@@ -54,8 +57,8 @@ impl PolicySpec {
         }
     }
 
-    /// The policy as results name it: MinD's preset or checkpoint, random weights and the
-    /// intervention say so.
+    /// The policy as results name it: MinD's preset or checkpoint, random weights, the
+    /// intervention and a device other than the CPU say so.
     pub fn label(&self) -> String {
         let PolicySpec::Mind(mind) = self else {
             return self.name().to_string();
@@ -67,6 +70,10 @@ impl PolicySpec {
         };
         if let Some(intervention) = &mind.intervention {
             label.push_str(&format!(" [{intervention}]"));
+        }
+        // The CPU is the reference device; another one is part of what was measured.
+        if mind.device != MindDevice::Cpu {
+            label.push_str(&format!(" on {}", mind.device));
         }
         label
     }
@@ -118,6 +125,9 @@ struct StoredPolicy {
     random_init: Option<String>,
     #[serde(default)]
     intervention: Option<String>,
+    /// MinD's device (runs from before `--device` ran on the CPU).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    device: Option<MindDevice>,
     #[serde(default)]
     remote: Option<RemoteConfig>,
 }
@@ -138,6 +148,7 @@ impl From<PolicySpec> for StoredPolicy {
                 .map(|m| m.checkpoint_hash.clone())
                 .unwrap_or_default(),
             random_init: mind.as_ref().and_then(|m| m.random_init.clone()),
+            device: mind.as_ref().map(|m| m.device),
             intervention: mind.and_then(|m| m.intervention),
             remote,
         }
@@ -157,6 +168,7 @@ impl TryFrom<StoredPolicy> for PolicySpec {
                 checkpoint_hash: f.checkpoint_hash,
                 random_init: f.random_init,
                 intervention: f.intervention,
+                device: f.device.unwrap_or_default(),
             }),
             "remote" => PolicySpec::Remote(
                 f.remote
@@ -369,6 +381,7 @@ pub fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
         (args.random_init, "--random-init"),
         (args.mind_config.is_some(), "--mind-config"),
         (args.intervention.is_some(), "--intervention"),
+        (args.device.is_some(), "--device"),
     ];
     let only_remote = [
         (args.policy_url.is_some(), "--policy-url"),
@@ -414,6 +427,8 @@ fn resolve_mind(args: &RunArgs) -> Result<MindSpec, Failure> {
         }
         None => None,
     };
+    let device = args.device.unwrap_or_default();
+    device.open().map_err(|e| Failure::Input(e.to_string()))?;
     match (&args.checkpoint, args.random_init) {
         (Some(dir), _) => {
             if args.mind_config.is_some() {
@@ -436,6 +451,7 @@ fn resolve_mind(args: &RunArgs) -> Result<MindSpec, Failure> {
                     .any(|m| m.random_init)
                     .then(|| models[0].config.name.clone()),
                 intervention,
+                device,
             })
         }
         (None, true) => {
@@ -458,6 +474,7 @@ fn resolve_mind(args: &RunArgs) -> Result<MindSpec, Failure> {
                 checkpoint_hash: String::new(),
                 random_init: Some(preset),
                 intervention,
+                device,
             })
         }
         (None, false) => {
@@ -485,6 +502,7 @@ fn resolve_mind(args: &RunArgs) -> Result<MindSpec, Failure> {
                 checkpoint_hash: hash,
                 random_init: None,
                 intervention,
+                device,
             })
         }
     }

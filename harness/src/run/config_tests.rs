@@ -121,15 +121,20 @@ fn the_config_file_fills_what_the_command_line_leaves_out() {
 }
 
 /// `run.json` and the committed baselines keep their layout: a stored configuration reads
-/// into the typed one and writes back byte for byte.
+/// into the typed one and writes back the same, with one addition: MinD runs now record their
+/// `device`, and a configuration from before `--device` ran on the CPU.
 #[test]
 fn stored_configurations_round_trip() {
     for file in ["expert.json", "mind-tiny.json"] {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/baselines/");
         let text = std::fs::read_to_string(format!("{path}{file}")).unwrap();
         let baseline: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let stored = baseline["config"].clone();
+        let mut stored = baseline["config"].clone();
+        assert!(stored.get("device").is_none(), "{file} predates --device");
         let typed: RunConfig = serde_json::from_value(stored.clone()).unwrap();
+        if stored["policy"] == "mind" {
+            stored["device"] = "cpu".into();
+        }
         assert_eq!(serde_json::to_value(&typed).unwrap(), stored, "{file}");
     }
     let unknown = serde_json::from_value::<RunConfig>(serde_json::json!({
@@ -141,4 +146,38 @@ fn stored_configurations_round_trip() {
     .unwrap_err()
     .to_string();
     assert!(unknown.contains("unknown policy \"robot\""), "{unknown}");
+}
+
+/// `--device` is MinD's alone, lands in the typed configuration, names the policy when it is not
+/// the CPU, and makes a different experiment (so `--resume` and `merge` do not mix devices).
+#[test]
+fn the_device_is_minds_and_part_of_the_experiment() {
+    let refused = resolve(&RunArgs {
+        device: Some(MindDevice::Wgpu),
+        ..args(&["close_box"])
+    })
+    .unwrap_err()
+    .to_string();
+    assert!(
+        refused.contains("--device: only --policy mind takes it"),
+        "{refused}"
+    );
+    let mind = |device| {
+        resolve(&RunArgs {
+            policy: Some("mind".into()),
+            device,
+            ..args(&["close_box"])
+        })
+        .unwrap()
+    };
+    let cpu = mind(None);
+    assert_eq!(cpu, mind(Some(MindDevice::Cpu)));
+    assert_eq!(cpu.policy.label(), "mind-tiny (shipped)");
+    let stored = serde_json::to_value(&cpu).unwrap();
+    assert_eq!(stored["device"], "cpu");
+    let mut on_gpu = stored.clone();
+    on_gpu["device"] = "wgpu".into();
+    let on_gpu: RunConfig = serde_json::from_value(on_gpu).unwrap();
+    assert_ne!(on_gpu, cpu);
+    assert_eq!(on_gpu.policy.label(), "mind-tiny (shipped) on wgpu");
 }

@@ -24,7 +24,7 @@ pub fn make(spec: &PolicySpec, seed: u64) -> Result<Box<dyn Policy>, Failure> {
                 .map(Intervention::parse)
                 .transpose()
                 .map_err(|e| Failure::Input(format!("--intervention: {e}")))?;
-            let mind = MindPolicy::new(weights, intervention)
+            let mind = MindPolicy::new(weights, intervention, spec.device)
                 .map_err(|e| Failure::Input(format!("--policy mind: {e}")))?;
             Box::new(mind)
         }

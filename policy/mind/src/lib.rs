@@ -1,6 +1,8 @@
 //! MinD (Manipulate in Dream): a slow video-diffusion "imagination" (LoDiff-Visual), a matcher
-//! (DiffMatcher) and a fast action-diffusion policy (HiDiff-Policy), on burn's CPU backend.
+//! (DiffMatcher) and a fast action-diffusion policy (HiDiff-Policy), on burn's CPU backend
+//! (`flex`) or a GPU (wgpu, CUDA).
 //!
+//! - [`device`]: where the tensors live (`--device cpu | wgpu | cuda`);
 //! - [`config`]: the presets (`tiny`, `small` = MinD-S, `base` = MinD-B) and every option;
 //! - [`schedule`]: both diffusion schedules, DDIM and classifier-free guidance on plain numbers;
 //! - [`layers`]: attention, transformer layers, timestep embeddings, residual blocks;
@@ -16,6 +18,7 @@ pub use burn;
 
 pub mod autoencoder;
 pub mod config;
+pub mod device;
 pub mod dit;
 pub mod layers;
 pub mod matcher;

@@ -66,6 +66,9 @@ pub enum MindError {
     Config(String),
     #[error("{0}")]
     Input(String),
+    /// A `--device` that is not compiled in or did not start.
+    #[error("{0}")]
+    Device(String),
 }
 
 /// What a checkpoint's `config.json` holds.
@@ -213,18 +216,30 @@ impl Mind {
         device: Device,
     ) -> Result<Mind, MindError> {
         config.validate().map_err(MindError::Config)?;
+        // Weights are always drawn by the CPU's generator, so that a seed gives the same model on
+        // every device; a GPU model is a copy of it.
+        let cpu = Device::flex();
+        let on_cpu = device.clone().inner() == cpu;
+        let draw_on = match (on_cpu, device.is_autodiff()) {
+            (true, _) => device.clone(),
+            (false, true) => cpu.autodiff(),
+            (false, false) => cpu,
+        };
         let net = {
             let _guard = INIT.lock().unwrap_or_else(|e| e.into_inner());
-            device.seed(seed);
-            let net = MindNet::new(&config, &device);
+            draw_on.seed(seed);
+            let net = MindNet::new(&config, &draw_on);
             net.visit(&mut Materialise);
             net
         };
         // The output heads and temporal convolutions start at zero for training; a random model
         // gets small random values there too, so that its actions depend on what it sees.
-        let net = net.map(&mut FillZeros {
+        let mut net = net.map(&mut FillZeros {
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x5a45_524f),
         });
+        if !on_cpu {
+            net = net.fork(&device);
+        }
         let (lodiff_schedule, hidiff_schedule) = schedules(&config);
         Ok(Mind {
             net,
@@ -591,9 +606,14 @@ impl Mind {
     /// Every model of a checkpoint (see [`Mind::checkpoint_dirs`]); two for one action mode is an
     /// error.
     pub fn load_all(dir: &Path) -> Result<Vec<Mind>, MindError> {
+        Mind::load_all_on(dir, &Device::flex())
+    }
+
+    /// [`Mind::load_all`] onto `device`.
+    pub fn load_all_on(dir: &Path, device: &Device) -> Result<Vec<Mind>, MindError> {
         let mut models: Vec<Mind> = Vec::new();
         for d in Mind::checkpoint_dirs(dir)? {
-            let mind = Mind::load(&d)?;
+            let mind = Mind::load_on(&d, device.clone())?;
             if models
                 .iter()
                 .any(|m| m.config.actions.mode == mind.config.actions.mode)

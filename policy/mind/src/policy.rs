@@ -9,12 +9,13 @@ use std::fmt::Write;
 use std::path::Path;
 use std::time::Instant;
 
-use burn::tensor::Tensor;
+use burn::tensor::{Device, Tensor};
 use nalgebra::UnitQuaternion;
 use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
 use super::config::MindConfig;
+use super::device::MindDevice;
 use super::model::{Latent, Mind, MindError};
 use super::text::TextFeatures;
 use policy::action::ActionMode;
@@ -110,6 +111,7 @@ struct Episode {
 
 pub struct MindPolicy {
     weights: Weights,
+    device: Device,
     /// Loaded models by action mode (a checkpoint has one; random init builds one per mode).
     models: Vec<Mind>,
     intervention: Option<Intervention>,
@@ -122,9 +124,11 @@ impl MindPolicy {
     pub fn new(
         weights: Weights,
         intervention: Option<Intervention>,
+        device: MindDevice,
     ) -> Result<MindPolicy, MindError> {
+        let burn_device = device.open()?;
         let models = match &weights {
-            Weights::Checkpoint(dir) => Mind::load_all(dir)?,
+            Weights::Checkpoint(dir) => Mind::load_all_on(dir, &burn_device)?,
             Weights::RandomInit { preset, .. } => {
                 if MindConfig::preset(preset, ActionMode::EeDelta).is_none() {
                     return Err(MindError::Config(format!(
@@ -144,6 +148,7 @@ impl MindPolicy {
         }
         Ok(MindPolicy {
             weights,
+            device: burn_device,
             models,
             intervention,
             label,
@@ -196,7 +201,7 @@ impl MindPolicy {
             }
             Weights::RandomInit { preset, seed } => {
                 let config = MindConfig::preset(preset, mode).expect("checked in new");
-                let mind = Mind::random_init(config, *seed)
+                let mind = Mind::random_init_on(config, *seed, self.device.clone())
                     .map_err(|e| PolicyError::Failed(e.to_string()))?;
                 self.models.push(mind);
                 self.active = self.models.len() - 1;

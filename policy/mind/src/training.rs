@@ -11,6 +11,7 @@ use std::rc::Rc;
 use std::time::Instant;
 
 use crate::config::{ActionSpace, MindConfig, STATE_DIM};
+use crate::device::MindDevice;
 use crate::layers::from_vec;
 use crate::model::{state_features, Mind};
 use crate::train::{autoencoder_losses, losses, Batch, LossValues, LossWeights};
@@ -102,6 +103,10 @@ pub struct TrainArgs {
     /// Continue the training in --out from its last checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Where to train: cpu (burn's flex backend), wgpu (a Vulkan, Metal or DX12 GPU) or cuda (a
+    /// build with --features cuda). The checkpoint is the same on every device.
+    #[arg(long, default_value_t = MindDevice::Cpu, value_name = "DEVICE")]
+    pub device: MindDevice,
 }
 
 struct Episode {
@@ -464,7 +469,11 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         use_video: args.ablation != Ablation::ActionOnly,
         ..LossWeights::default()
     };
-    let device = Device::flex().autodiff();
+    let device = args
+        .device
+        .open()
+        .map_err(|e| TrainError::Input(e.to_string()))?
+        .autodiff();
     let state_path = args.out.join("train_state.json");
     let log_path = args.out.join("train_log.csv");
     let optimizer_path = args.out.join("optimizer.bpk");

@@ -3,6 +3,7 @@
 //! and DDIM with an oracle denoiser are tested in `policy/mind/src/schedule.rs`.)
 
 use mind::config::MindConfig;
+use mind::device::MindDevice;
 use mind::model::Mind;
 use mind::policy::{Intervention, MindPolicy, Weights};
 use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
@@ -266,11 +267,11 @@ fn random_init() -> Weights {
 
 #[test]
 fn the_same_seed_gives_the_same_actions() {
-    let mut policy = MindPolicy::new(random_init(), None).unwrap();
+    let mut policy = MindPolicy::new(random_init(), None, MindDevice::Cpu).unwrap();
     let a = episode(&mut policy, 42, 20);
     let b = episode(&mut policy, 42, 20);
     assert_eq!(a, b);
-    let mut fresh = MindPolicy::new(random_init(), None).unwrap();
+    let mut fresh = MindPolicy::new(random_init(), None, MindDevice::Cpu).unwrap();
     assert_eq!(episode(&mut fresh, 42, 20), a, "a fresh policy too");
     assert_ne!(
         episode(&mut policy, 43, 20),
@@ -288,14 +289,19 @@ fn the_same_seed_gives_the_same_actions() {
 
 #[test]
 fn interventions_change_what_hidiff_sees() {
-    let baseline = episode(&mut MindPolicy::new(random_init(), None).unwrap(), 3, 16);
+    let baseline = episode(
+        &mut MindPolicy::new(random_init(), None, MindDevice::Cpu).unwrap(),
+        3,
+        16,
+    );
     for intervention in [
         Intervention::LodiffNoise,
         Intervention::MaskLatent,
         Intervention::RandomLatent,
         Intervention::SwapInstruction("open the drawer".into()),
     ] {
-        let mut policy = MindPolicy::new(random_init(), Some(intervention.clone())).unwrap();
+        let mut policy =
+            MindPolicy::new(random_init(), Some(intervention.clone()), MindDevice::Cpu).unwrap();
         let actions = episode(&mut policy, 3, 16);
         // Random weights drive most actions to their bounds, where another instruction's small
         // change of the condition is clamped away; its effect is checked on the raw chunk below.
@@ -314,7 +320,12 @@ fn interventions_change_what_hidiff_sees() {
         mind.plan(mind.condition(&state(), &text), tokens, &mut rng)
     };
     assert_ne!(raw_plan("close the box"), raw_plan("open the drawer"));
-    let mut frozen = MindPolicy::new(random_init(), Some(Intervention::FreezeLodiff)).unwrap();
+    let mut frozen = MindPolicy::new(
+        random_init(),
+        Some(Intervention::FreezeLodiff),
+        MindDevice::Cpu,
+    )
+    .unwrap();
     episode(&mut frozen, 3, 24);
     assert!(
         frozen.notes().contains("lodiff_calls=1 hidiff_calls=3"),
@@ -326,7 +337,7 @@ fn interventions_change_what_hidiff_sees() {
 
 #[test]
 fn a_missing_camera_is_an_episode_error_naming_it() {
-    let mut policy = MindPolicy::new(random_init(), None).unwrap();
+    let mut policy = MindPolicy::new(random_init(), None, MindDevice::Cpu).unwrap();
     policy.reset(&start(0)).unwrap();
     let observation = Observation {
         step: 0,
@@ -351,7 +362,12 @@ fn action_only_policy() -> (tempfile::TempDir, MindPolicy) {
         .unwrap()
         .save(dir.path())
         .unwrap();
-    let policy = MindPolicy::new(Weights::Checkpoint(dir.path().to_path_buf()), None).unwrap();
+    let policy = MindPolicy::new(
+        Weights::Checkpoint(dir.path().to_path_buf()),
+        None,
+        MindDevice::Cpu,
+    )
+    .unwrap();
     (dir, policy)
 }
 

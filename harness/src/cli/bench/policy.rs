@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use clap::Args;
 use mind::config::{MindConfig, PRESETS};
+use mind::device::MindDevice;
 use mind::model::Mind;
 use policy::ActionMode;
 
@@ -27,6 +28,16 @@ pub struct PolicyBenchArgs {
     /// Untimed calls first (allocations, caches).
     #[arg(long, default_value_t = 2)]
     pub warmup: usize,
+    /// Also time each network alone (text encoder, autoencoder, 3-D UNet, DiffMatcher, DiT): an
+    /// inference call and a training step (forward, backward, AdamW) at --batch.
+    #[arg(long)]
+    pub networks: bool,
+    /// The training batch of --networks (`harness train`'s default).
+    #[arg(long, default_value_t = 16, requires = "networks")]
+    pub batch: usize,
+    /// Where MinD computes: cpu, wgpu or cuda (see `harness run --help`).
+    #[arg(long, default_value_t = MindDevice::Cpu, value_name = "DEVICE")]
+    pub device: MindDevice,
     #[arg(long)]
     pub json: bool,
 }
@@ -42,8 +53,14 @@ pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
     if args.calls == 0 {
         return Err(Failure::Input("--calls must be at least 1".into()));
     }
+    let device = args
+        .device
+        .open()
+        .map_err(|e| Failure::Input(e.to_string()))?;
     let mind = match &args.checkpoint {
-        Some(dir) => Mind::load(dir).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?,
+        Some(dir) => {
+            Mind::load_on(dir, device).map_err(|e| Failure::Input(format!("--checkpoint: {e}")))?
+        }
         None => {
             let config =
                 MindConfig::preset(&args.config, ActionMode::EeDelta).ok_or_else(|| {
@@ -53,10 +70,24 @@ pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
                         PRESETS.join(", ")
                     ))
                 })?;
-            Mind::random_init(config, 0).map_err(|e| Failure::Input(e.to_string()))?
+            Mind::random_init_on(config, 0, device).map_err(|e| Failure::Input(e.to_string()))?
         }
     };
-    let report = crate::bench::policy::measure(&mind, args.calls, args.warmup);
+    if args.batch == 0 {
+        return Err(Failure::Input("--batch must be at least 1".into()));
+    }
+    let mut report = crate::bench::policy::measure(&mind, args.device, args.calls, args.warmup);
+    if args.networks {
+        report.networks = crate::bench::networks::measure(
+            &mind.config,
+            &mind.device,
+            args.batch,
+            args.calls,
+            args.warmup,
+        )
+        .map_err(Failure::Input)?;
+        report.train_batch = Some(args.batch);
+    }
     if args.json {
         println!(
             "{}",
@@ -65,9 +96,9 @@ pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
         return Ok(());
     }
     println!(
-        "MinD {} on {} threads; median of {} calls after {} warm-up{}",
+        "MinD {} on {}; median of {} calls after {} warm-up{}",
         report.model,
-        report.threads,
+        report.device_detail,
         args.calls,
         args.warmup,
         if mind.random_init {
@@ -106,5 +137,25 @@ pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
         "{} parameters in all (text encoder once per episode, not in the rates); {}",
         report.parameters_total, report.reference
     );
+    if !report.networks.is_empty() {
+        println!(
+            "\neach network alone (median ms; training step = forward, backward, AdamW at batch {}):",
+            args.batch
+        );
+        println!(
+            "{:<14} {:>12} {:>12} {:>14}  inference input",
+            "network", "parameters", "inference", "train step"
+        );
+        for n in &report.networks {
+            println!(
+                "{:<14} {:>12} {:>12.2} {:>14.2}  {}",
+                n.name,
+                n.parameters,
+                n.inference.median_ms,
+                n.train_step.median_ms,
+                n.inference_input
+            );
+        }
+    }
     Ok(())
 }

@@ -1,0 +1,219 @@
+//! MinD on burn's wgpu backend agrees with the CPU (`flex`): every network's forward output and a
+//! few co-training steps of the tiny preset, from the same seed.
+//!
+//! Needs a wgpu adapter (any GPU, or Mesa's lavapipe). Without one the tests say so and pass,
+//! unless `MIND_TEST_WGPU=required` (CI sets it), where a missing adapter fails them.
+
+use burn::optim::{AdamWConfig, GradientsParams};
+use burn::tensor::Device;
+use mind::config::{MindConfig, STATE_DIM};
+use mind::device::MindDevice;
+use mind::layers::{from_vec, to_vec};
+use mind::model::Mind;
+use mind::train::{losses, Batch, LossWeights};
+use policy::{ActionMode, Image, RobotState};
+use robots::random::{uniform, ChaCha8Rng, SeedableRng};
+
+/// Relative tolerance: float32 kernels that sum in another order (GPU matmul tiles, tree
+/// reductions) differ from the CPU's in the last bits, and those differences grow through the
+/// layers; 1e-3 of the output's scale holds for every network here with a wide margin.
+const TOLERANCE: f64 = 1e-3;
+
+fn wgpu() -> Option<Device> {
+    // Fewer candidate kernels timed by burn's autotuner: on a software rasteriser each costs
+    // seconds, and the test is about agreement, not speed.
+    static SETTINGS: std::sync::Once = std::sync::Once::new();
+    SETTINGS.call_once(|| {
+        if std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none() {
+            std::env::set_var("CUBECL_AUTOTUNE_LEVEL", "minimal");
+        }
+    });
+    match MindDevice::Wgpu.open() {
+        Ok(device) => Some(device),
+        Err(e) if std::env::var("MIND_TEST_WGPU").as_deref() == Ok("required") => {
+            panic!("MIND_TEST_WGPU=required but {e}")
+        }
+        Err(e) => {
+            eprintln!("skipped: {e}");
+            None
+        }
+    }
+}
+
+fn tiny() -> MindConfig {
+    MindConfig::preset("tiny", ActionMode::EePose).unwrap()
+}
+
+/// The largest difference relative to the largest magnitude of the CPU's output.
+fn relative_difference(cpu: &[f32], gpu: &[f32]) -> f64 {
+    assert_eq!(cpu.len(), gpu.len());
+    let scale = cpu
+        .iter()
+        .fold(0f64, |m, v| m.max(v.abs() as f64))
+        .max(1e-6);
+    let worst = cpu
+        .iter()
+        .zip(gpu)
+        .fold(0f64, |m, (a, b)| m.max((a - b).abs() as f64));
+    worst / scale
+}
+
+fn agree(what: &str, cpu: Vec<f32>, gpu: Vec<f32>) {
+    let d = relative_difference(&cpu, &gpu);
+    eprintln!(
+        "{what}: {} values, max |cpu - wgpu| / max |cpu| = {d:.2e}",
+        cpu.len()
+    );
+    assert!(
+        d.is_finite() && d < TOLERANCE,
+        "{what}: wgpu differs from the CPU by {d:.2e}"
+    );
+    assert!(
+        cpu.iter().any(|v| *v != 0.0),
+        "{what}: an all-zero output compares nothing"
+    );
+}
+
+fn image() -> Image {
+    Image {
+        camera: "front".into(),
+        width: 128,
+        height: 128,
+        rgb: (0..128 * 128 * 3).map(|i| (i * 13 % 251) as u8).collect(),
+    }
+}
+
+fn state() -> RobotState {
+    RobotState {
+        joints: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8],
+        joint_velocities: [0.0; 7],
+        joint_command: [0.0; 7],
+        tcp_pose: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
+        tcp_command: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
+        gripper_opening: 0.08,
+        gripper_open: true,
+    }
+}
+
+/// Every network's output, in the order the policy calls them.
+fn forward_outputs(mind: &Mind) -> Vec<(&'static str, Vec<f32>)> {
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let text = mind.encode_instruction("close the box");
+    let first = mind.encode_image(&image()).unwrap();
+    let latent = mind.imagine(first.clone(), &text, &mut rng);
+    let tokens = mind.match_latent(&latent);
+    let condition = mind.condition(&state(), &text);
+    let chunk = mind.config.dit.chunk * mind.config.actions.dim();
+    let x: Vec<f64> = (0..chunk)
+        .map(|i| ((i * 37 % 17) as f64 - 8.0) / 8.0)
+        .collect();
+    let noise = mind.guided_noise(&x, 40, &condition, &tokens, mind.config.hidiff.cfg_scale);
+    let plan = mind.plan(condition.clone(), tokens.clone(), &mut rng);
+    vec![
+        ("text encoder (tokens)", to_vec(text.tokens)),
+        ("text encoder (pooled)", to_vec(text.pooled)),
+        ("autoencoder (encode)", to_vec(first)),
+        ("3-D UNet (LoDiff single step)", to_vec(latent.clip)),
+        ("DiffMatcher (z_t)", to_vec(tokens)),
+        (
+            "DiT (guided noise)",
+            noise.iter().map(|v| *v as f32).collect(),
+        ),
+        (
+            "HiDiff (10 DDIM steps)",
+            plan.iter().flatten().map(|v| *v as f32).collect(),
+        ),
+    ]
+}
+
+/// Random weights drawn for wgpu equal the CPU's (both are drawn on the CPU), every network's
+/// output agrees within the tolerance, a saved checkpoint loaded on wgpu acts bit for bit as the
+/// model it was saved from, and a second model from the same seed gives the same outputs.
+#[test]
+fn every_network_agrees_with_the_cpu_on_wgpu_and_follows_its_seed() {
+    let Some(gpu) = wgpu() else { return };
+    let cpu = Mind::random_init_on(tiny(), 11, Device::flex()).unwrap();
+    let on_gpu = Mind::random_init_on(tiny(), 11, gpu.clone()).unwrap();
+    let gpu_outputs = forward_outputs(&on_gpu);
+    for ((what, a), (_, b)) in forward_outputs(&cpu).into_iter().zip(gpu_outputs.clone()) {
+        agree(what, a, b);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    cpu.save(dir.path()).unwrap();
+    let loaded = Mind::load_on(dir.path(), gpu).unwrap();
+    assert_eq!(
+        forward_outputs(&loaded),
+        gpu_outputs,
+        "the same weights on the same device gave different outputs"
+    );
+}
+
+/// A co-training batch of latent clips (the recipe's second stage), from `seed`.
+fn batch(mind: &Mind, seed: u64) -> Batch {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let config = &mind.config;
+    let b = 2;
+    let side = config.image_size / 8;
+    let shape = [
+        b,
+        config.autoencoder.latent_channels,
+        config.frames,
+        side,
+        side,
+    ];
+    let n: usize = shape.iter().product();
+    let latents = (0..n)
+        .map(|_| uniform(&mut rng, -1.0, 1.0) as f32)
+        .collect();
+    let states = (0..b * STATE_DIM)
+        .map(|_| uniform(&mut rng, -1.0, 1.0) as f32)
+        .collect();
+    let dim = config.dit.chunk * config.actions.dim();
+    let actions = (0..b * dim)
+        .map(|_| uniform(&mut rng, -1.0, 1.0) as f32)
+        .collect();
+    Batch {
+        frames: None,
+        latents: Some(from_vec(latents, shape, &mind.device)),
+        instructions: vec!["close the box".into(), "put the rubbish in the bin".into()],
+        states: from_vec(states, [b, STATE_DIM], &mind.device),
+        actions: from_vec(
+            actions,
+            [b, config.dit.chunk, config.actions.dim()],
+            &mind.device,
+        ),
+    }
+}
+
+/// Two AdamW steps of the co-training loss; the loss of each and every network's output after.
+fn train(device: Device) -> (Vec<f64>, Vec<(&'static str, Vec<f32>)>) {
+    let mut mind = Mind::random_init_on(tiny(), 9, device.autodiff()).unwrap();
+    let mut optimizer = AdamWConfig::new().with_weight_decay(1e-4).init();
+    let mut totals = Vec::new();
+    for step in 0..2 {
+        let batch = batch(&mind, step);
+        let mut rng = ChaCha8Rng::seed_from_u64(100 + step);
+        let (loss, values) = losses(&mind, &batch, &LossWeights::default(), &mut rng);
+        let grads = GradientsParams::from_grads(loss.backward(), &mind.net);
+        mind.net = optimizer.step(1e-3, mind.net.clone(), grads);
+        totals.push(values.total);
+    }
+    (totals, forward_outputs(&mind))
+}
+
+#[test]
+fn training_steps_agree_with_the_cpu_on_wgpu() {
+    let Some(gpu) = wgpu() else { return };
+    let (cpu_losses, cpu_after) = train(Device::flex());
+    let (gpu_losses, gpu_after) = train(gpu);
+    eprintln!("losses: cpu {cpu_losses:?}, wgpu {gpu_losses:?}");
+    for (a, b) in cpu_losses.iter().zip(&gpu_losses) {
+        assert!(
+            ((a - b) / a).abs() < TOLERANCE,
+            "a training loss differs: cpu {a}, wgpu {b}"
+        );
+    }
+    for ((what, a), (_, b)) in cpu_after.into_iter().zip(gpu_after) {
+        agree(&format!("{what} after 2 AdamW steps"), a, b);
+    }
+}
