@@ -320,6 +320,7 @@ mod tests {
                 checkpoint_hash: String::new(),
                 random_init: None,
                 intervention: None,
+                device: mind::device::MindDevice::Cpu,
             }),
             action_mode: None,
             connections: None,
