@@ -191,8 +191,8 @@ pub fn measure(
         name: "3-D UNet",
         parameters: counts.unet,
         inference_input: format!(
-            "{} + context [1, {l}, {context_dim}]",
-            clip(1).replacen(&format!("{c},"), &format!("{},", 2 * c), 1)
+            "[1, {}, {frames}, {latent_side}, {latent_side}] + context [1, {l}, {context_dim}]",
+            2 * c
         ),
         inference: time(device, calls, warmup, || {
             let v = inference

@@ -35,15 +35,6 @@ impl MindDevice {
         }
     }
 
-    /// Whether this build has the backend (`cpu` always; `wgpu` and `cuda` by cargo feature).
-    pub fn compiled(self) -> bool {
-        match self {
-            MindDevice::Cpu => true,
-            MindDevice::Wgpu => cfg!(feature = "wgpu"),
-            MindDevice::Cuda => cfg!(feature = "cuda"),
-        }
-    }
-
     /// burn's device for inference (`.autodiff()` on it to train). GPU devices are opened here
     /// and tried with one small tensor, so that a machine without the GPU gets an error naming the
     /// device instead of a panic inside burn at the first operation.
