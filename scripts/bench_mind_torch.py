@@ -12,7 +12,10 @@ or by hand:
     RAYON_NUM_THREADS=2 target/release/harness bench policy --networks --json --config small > small.json
     /tmp/torchenv/bin/python scripts/bench_mind_torch.py --report small.json --threads 2
 
-It prints a JSON object with both frameworks' medians and the burn/PyTorch ratio per network.
+It prints a JSON object with both frameworks' medians and the burn/PyTorch ratio per network, and
+the work PyTorch's FLOP counter counts (GFLOP per call and per training step, the rate each
+framework reaches, GFLOP per co-training sample). `--work-only` counts without timing, from any
+config (a checkpoint's config.json): the input of scripts/estimate_gpu_training.py.
 """
 
 import argparse
@@ -24,6 +27,7 @@ import time
 import torch
 from torch import nn
 from torch.nn import functional as F
+from torch.utils.flop_counter import FlopCounterMode
 
 STATE_DIM = 15
 VOCABULARY = 49408
@@ -418,6 +422,55 @@ def infer_timing(module, calls, warmup, f):
         return timing(calls, warmup, lambda: f(module))
 
 
+def counted_flops(f):
+    """Floating-point operations of f's matmuls, convolutions and attention, as PyTorch's
+    FlopCounterMode counts them (2 per multiply-add; elementwise work, norms and the optimiser's
+    update are not counted)."""
+    with FlopCounterMode(display=False) as counter:
+        f()
+    return counter.get_total_flops()
+
+
+def work(module, infer, loss):
+    """GFLOP of one inference call, and of the training step's forward and backward."""
+    module.eval()
+    # no_grad rather than inference_mode: the counter's module hooks need autograd's view tracking.
+    with torch.no_grad():
+        inference = counted_flops(lambda: infer(module))
+    module.train()
+    forward = counted_flops(lambda: loss(module))
+    train = counted_flops(lambda: loss(module).backward())
+    module.zero_grad(set_to_none=True)
+    return {"inference_gflop": inference / 1e9, "forward_gflop": forward / 1e9, "train_step_gflop": train / 1e9}
+
+
+def network(name, module, calls, warmup, infer, loss):
+    """The network's size, counted work and (unless calls is 0) timings."""
+    out = {"name": name, "parameters": sum(p.numel() for p in module.parameters())}
+    if calls:
+        out["inference"] = infer_timing(module, calls, warmup, infer)
+        out["train_step"] = train_timing(module, calls, warmup, loss)
+    out["work"] = work(module, infer, loss)
+    return out
+
+
+def training_work(work_by_name, batch, frames):
+    """Counted GFLOP per training sample of `harness train`'s two stages."""
+    # One co-training step on cached latents (policy/mind/src/train.rs): the text encoder, the UNet
+    # and the DiT forward and backward, DiffMatcher forward and backward on the noisy clip plus a
+    # forward on the clean clip (the stop-gradient target). The autoencoder stage trains on
+    # batch x frames crops per step.
+    co = ["text encoder", "3-D UNet", "DiffMatcher", "DiT"]
+    gflop = sum(work_by_name[n]["train_step_gflop"] for n in co) + work_by_name["DiffMatcher"]["forward_gflop"]
+    return {
+        "what": "counted GFLOP per training sample (matmuls, convolutions, attention; forward and backward)",
+        "co_training_gflop_per_step": gflop,
+        "co_training_gflop_per_sample": gflop / batch,
+        "autoencoder_gflop_per_crop": work_by_name["autoencoder"]["train_step_gflop"] / (batch * frames),
+        "encode_gflop_per_frame": work_by_name["autoencoder"]["inference_gflop"],
+    }
+
+
 def measure(config, batch, calls, warmup):
     a, u, t, m, d = (config[k] for k in ("autoencoder", "unet", "text", "matcher", "dit"))
     side, frames = config["image_size"], config["frames"]
@@ -442,48 +495,27 @@ def measure(config, batch, calls, warmup):
     out = []
 
     net = TextEncoder(t)
-    out.append({
-        "name": "text encoder",
-        "parameters": sum(p.numel() for p in net.parameters()),
-        "inference": infer_timing(net, calls, warmup, lambda n: n(ids1, [end])),
-        "train_step": train_timing(net, calls, warmup, lambda n: sum(mse(y) for y in n(idsb, [end] * batch))),
-    })
+    out.append(network("text encoder", net, calls, warmup, lambda n: n(ids1, [end]),
+                       lambda n: sum(mse(y) for y in n(idsb, [end] * batch))))
     net = Autoencoder(a)
     image = pattern(1, 3, side, side)
-    out.append({
-        "name": "autoencoder",
-        "parameters": sum(p.numel() for p in net.parameters()),
-        "inference": infer_timing(net, calls, warmup, lambda n: n.encode(image)),
-        "train_step": train_timing(net, calls, warmup, lambda n: mse(n.decode(n.encode(crops)) - crops)),
-    })
+    out.append(network("autoencoder", net, calls, warmup, lambda n: n.encode(image),
+                       lambda n: mse(n.decode(n.encode(crops)) - crops)))
     net = Unet(u, c, context_dim)
     x1, ctx1 = pattern(1, 2 * c, frames, ls, ls), pattern(1, l, context_dim)
     xb, ctxb = pattern(batch, 2 * c, frames, ls, ls), pattern(batch, l, context_dim)
     t1, tb = torch.full((1,), t_unet), torch.full((batch,), t_unet)
-    out.append({
-        "name": "3-D UNet",
-        "parameters": sum(p.numel() for p in net.parameters()),
-        "inference": infer_timing(net, calls, warmup, lambda n: n(x1, t1, ctx1)),
-        "train_step": train_timing(net, calls, warmup, lambda n: mse(n(xb, tb, ctxb))),
-    })
+    out.append(network("3-D UNet", net, calls, warmup, lambda n: n(x1, t1, ctx1),
+                       lambda n: mse(n(xb, tb, ctxb))))
     net = DiffMatcher(m, c * ls * ls, frames, hidden, config["lodiff"]["train_steps"])
     clip1, clipb = pattern(1, c, frames, ls, ls), pattern(batch, c, frames, ls, ls)
     s1, sb = torch.full((1,), t_matcher), torch.full((batch,), t_matcher)
-    out.append({
-        "name": "DiffMatcher",
-        "parameters": sum(p.numel() for p in net.parameters()),
-        "inference": infer_timing(net, calls, warmup, lambda n: n(clip1, s1)),
-        "train_step": train_timing(net, calls, warmup, lambda n: mse(n(clipb, sb))),
-    })
+    out.append(network("DiffMatcher", net, calls, warmup, lambda n: n(clip1, s1),
+                       lambda n: mse(n(clipb, sb))))
     net = Dit(d, action_dim, condition_dim)
     inputs = lambda b: (pattern(b, chunk, action_dim), torch.full((b,), 50.0), pattern(b, condition_dim), pattern(b, tokens, hidden))
     i1, ib = inputs(rows), inputs(batch)
-    out.append({
-        "name": "DiT",
-        "parameters": sum(p.numel() for p in net.parameters()),
-        "inference": infer_timing(net, calls, warmup, lambda n: n(*i1)),
-        "train_step": train_timing(net, calls, warmup, lambda n: mse(n(*ib))),
-    })
+    out.append(network("DiT", net, calls, warmup, lambda n: n(*i1), lambda n: mse(n(*ib))))
     return out
 
 
@@ -491,9 +523,24 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--report", required=True, help="`harness bench policy --networks --json` output")
     parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--work-only", action="store_true",
+                        help="count each network's work, no timing: --report may then be any `harness "
+                             "bench policy --json` output or a checkpoint's config.json")
+    parser.add_argument("--batch", type=int, default=16, help="training batch for --work-only")
     args = parser.parse_args()
     with open(args.report) as f:
         report = json.load(f)
+    if args.work_only:
+        config = report["config"]
+        networks = measure(config, args.batch, 0, 0)
+        print(json.dumps({
+            "config": config["name"],
+            "train_batch": args.batch,
+            "frames": config["frames"],
+            "networks": [{"network": n["name"], "parameters": n["parameters"], **n["work"]} for n in networks],
+            "training_work": training_work({n["name"]: n["work"] for n in networks}, args.batch, config["frames"]),
+        }, indent=1))
+        return
     if "networks" not in report:
         raise SystemExit(f"{args.report}: no per-network timings; run `harness bench policy --networks --json`")
     torch.set_num_threads(args.threads)
@@ -514,15 +561,28 @@ def main():
             "burn_train_step_ms": burn["train_step"]["median_ms"],
             "torch_train_step_ms": ours["train_step"]["median_ms"],
             "train_step_ratio": burn["train_step"]["median_ms"] / ours["train_step"]["median_ms"],
+            **ours["work"],
+            # Achieved rates: the same counted work over each framework's time.
+            "burn_train_gflops": ours["work"]["train_step_gflop"] / burn["train_step"]["median_ms"] * 1e3,
+            "torch_train_gflops": ours["work"]["train_step_gflop"] / ours["train_step"]["median_ms"] * 1e3,
         })
+    by_name = {r["network"]: r for r in rows}
+    co_training = training_work(by_name, batch, report["config"]["frames"])
+    co = ["text encoder", "3-D UNet", "DiffMatcher", "DiT"]
+    # The rate each framework reaches on the co-training networks' training steps.
+    for framework in ("burn", "torch"):
+        ms = sum(by_name[n][f"{framework}_train_step_ms"] for n in co)
+        co_training[f"{framework}_co_training_gflops"] = co_training["co_training_gflop_per_step"] / ms * 1e3
     print(json.dumps({
         "what": "median ms per call, burn (harness bench policy --networks) and PyTorch on the same CPU threads; ratio = burn / PyTorch",
         "config": report["config"]["name"],
         "burn_device": report["device_detail"],
         "torch": f"torch {torch.__version__}, {torch.get_num_threads()} threads",
         "train_batch": batch,
+        "frames": report["config"]["frames"],
         "calls": calls,
         "networks": rows,
+        "training_work": co_training,
     }, indent=1))
 
 

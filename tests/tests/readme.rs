@@ -63,11 +63,16 @@ fn readme_mind_examples_run() {
             args.extend(["--trials", "1", "--max-steps", "3", "--out"].map(String::from));
             args.push(out.to_str().unwrap().to_string());
         }
-        let output = Command::new(harness_bin())
-            .args(&args)
-            .current_dir(root)
-            .output()
-            .unwrap();
+        let mut command = Command::new(harness_bin());
+        command.args(&args).current_dir(root);
+        if example.contains("--device wgpu") && std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none()
+        {
+            // On CI's software rasteriser every candidate kernel that burn's autotuner times
+            // costs seconds (4 minutes for this 3-step example); the example's point is that it
+            // runs, and policy/mind/tests/device.rs checks what wgpu computes.
+            command.env("CUBECL_AUTOTUNE_LEVEL", "minimal");
+        }
+        let output = command.output().unwrap();
         assert!(
             output.status.success(),
             "README example `{example}` failed: {}",
