@@ -68,8 +68,8 @@ fn readme_mind_examples_run() {
         if example.contains("--device wgpu") && std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none()
         {
             // On CI's software rasteriser every candidate kernel that burn's autotuner times
-            // costs seconds (4 minutes for this 3-step example); the example's point is that it
-            // runs, and policy/mind/tests/device.rs checks what wgpu computes.
+            // costs seconds; the example's point is that it runs, and policy/mind/tests/device.rs
+            // checks what wgpu computes.
             command.env("CUBECL_AUTOTUNE_LEVEL", "minimal");
         }
         let output = command.output().unwrap();
