@@ -43,7 +43,7 @@ def main():
     with open(args.work) as f:
         report = json.load(f)
     work = report["training_work"]
-    frames = report.get("frames", 4)
+    frames = report["frames"]
     co = work["co_training_gflop_per_sample"]
     crop = work["autoencoder_gflop_per_crop"]
     # Stage one trains on batch x frames crops per step; the frozen autoencoder then encodes every
