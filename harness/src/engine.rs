@@ -271,31 +271,81 @@ impl Env {
             .render(&a.world, &a.requests, Outputs::RGB)
             .map_err(|e| EnvError::Render(e.to_string()))?;
         self.times.render += t.elapsed().as_secs_f64();
-        Ok(frames
-            .into_iter()
-            .map(|f| Image {
-                camera: f.camera.name,
-                width: size,
-                height: size,
-                rgb: f.rgb.unwrap_or_default(),
-            })
-            .collect())
+        Ok(images_of(frames, size))
     }
 
     /// Executes one action in the configured mode (sanitised as [`policy::action`] says).
     pub fn step(&mut self, action: &[f64]) -> Result<StepOutcome, EnvError> {
+        self.step_observed(action, 0, &mut |_| {})
+    }
+
+    /// As [`Env::step`], and every `every` control periods within the action (0: never),
+    /// `observer` gets the world mid-action as [`Env::observe`] would give it, its `step` the
+    /// action in progress: an `ee_pose` keyframe's motion, seen as RLBench's dense demonstrations
+    /// see it. Watching changes nothing in the world.
+    pub fn step_observed(
+        &mut self,
+        action: &[f64],
+        every: usize,
+        observer: &mut dyn FnMut(Observation),
+    ) -> Result<StepOutcome, EnvError> {
         let mode = self.config.action_mode;
         let (max_steps, continue_after) =
             (self.config.max_steps, self.config.continue_after_success);
-        let a = self.active.as_mut().ok_or(EnvError::NoEpisode)?;
+        let Env {
+            renderer,
+            active,
+            times,
+            config,
+        } = self;
+        let a = active.as_mut().ok_or(EnvError::NoEpisode)?;
         let t = Instant::now();
         let before = a.world.physics_steps();
-        let conditions = &a.episode.success;
-        let report = a
-            .world
-            .act(mode, action, &mut |w: &World| all_hold(conditions, w));
-        self.times.physics += t.elapsed().as_secs_f64();
+        let period = every as u64 * a.world.config.substeps() as u64;
+        let Active {
+            episode,
+            world,
+            requests,
+            renders,
+            start,
+            settled_time,
+            steps,
+            ..
+        } = a;
+        let conditions = &episode.success;
+        let mut render_seconds = 0.0;
+        let mut render_error = None;
+        let report = world.act(mode, action, &mut |w: &World| {
+            let elapsed = w.physics_steps() - before;
+            if period > 0 && elapsed % period == 0 {
+                let began = Instant::now();
+                let images = match renderer.as_mut().filter(|_| *renders) {
+                    Some(r) => match r.render(w, requests, Outputs::RGB) {
+                        Ok(frames) => images_of(frames, config.image_size),
+                        Err(e) => {
+                            render_error.get_or_insert(EnvError::Render(e.to_string()));
+                            Vec::new()
+                        }
+                    },
+                    None => Vec::new(),
+                };
+                render_seconds += began.elapsed().as_secs_f64();
+                observer(Observation {
+                    step: *steps,
+                    time: w.time() - *settled_time,
+                    instruction: start.instruction.clone(),
+                    images,
+                    state: w.robot_state(),
+                });
+            }
+            all_hold(conditions, w)
+        });
+        times.render += render_seconds;
+        times.physics += t.elapsed().as_secs_f64() - render_seconds;
         report.map_err(|e| EnvError::Simulation(e.to_string()))?;
+        if let Some(e) = render_error {
+            return Err(e);
+        }
         a.steps += 1;
         let success = all_hold(&a.episode.success, &a.world);
         let control_periods =
@@ -349,5 +399,45 @@ impl Env {
     /// The renderer back, for the next engine.
     pub fn into_renderer(self) -> Option<Renderer> {
         self.renderer
+    }
+}
+
+fn images_of(frames: Vec<crate::render::Frame>, size: u32) -> Vec<Image> {
+    frames
+        .into_iter()
+        .map(|f| Image {
+            camera: f.camera.name,
+            width: size,
+            height: size,
+            rgb: f.rgb.unwrap_or_default(),
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn watching_an_action_sees_it_move_and_changes_nothing() {
+        let task = tasks::find("close_box").unwrap();
+        let config = EpisodeConfig::for_task(task.as_ref(), Some(ActionMode::EePose));
+        let (mut plain, mut watched) = (Env::new(config.clone(), None), Env::new(config, None));
+        plain.reset(task.as_ref(), 0, 3).unwrap();
+        watched.reset(task.as_ref(), 0, 3).unwrap();
+        let first = plain.start().unwrap().expert_plan[0].to_vec();
+        let plain_outcome = plain.step(&first).unwrap();
+        let mut seen = Vec::new();
+        let watched_outcome = watched
+            .step_observed(&first, 2, &mut |o| seen.push(o))
+            .unwrap();
+        assert_eq!(plain_outcome, watched_outcome);
+        let (plain_world, watched_world) = (plain.world().unwrap(), watched.world().unwrap());
+        assert_eq!(plain_world.state_hash(), watched_world.state_hash());
+        assert_eq!(seen.len(), watched_outcome.control_periods / 2);
+        assert!(seen.iter().all(|o| o.step == 0 && o.images.is_empty()));
+        assert!(seen.windows(2).all(|w| w[1].time > w[0].time));
+        let moved = |o: &Observation| o.state.tcp_pose[..3] != seen[0].state.tcp_pose[..3];
+        assert!(seen.iter().any(moved), "the arm moves during a keyframe");
     }
 }

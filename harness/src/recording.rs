@@ -461,11 +461,22 @@ impl EpisodeSink for VideoSink {
 pub struct DemoSink {
     dir: PathBuf,
     writer: Option<DemoWriter>,
+    intermediate_every: usize,
 }
 
 impl DemoSink {
     pub fn new(dir: PathBuf) -> DemoSink {
-        DemoSink { dir, writer: None }
+        DemoSink {
+            dir,
+            writer: None,
+            intermediate_every: 0,
+        }
+    }
+
+    /// Also saves the moments every `every` control periods during each action (0: none).
+    pub fn with_intermediate_every(mut self, every: usize) -> DemoSink {
+        self.intermediate_every = every;
+        self
     }
 }
 
@@ -483,6 +494,17 @@ impl EpisodeSink for DemoSink {
             config.sim.control_dt(),
         )?);
         Ok(())
+    }
+
+    fn observe_every(&self) -> usize {
+        self.intermediate_every
+    }
+
+    fn during_action(&mut self, observation: &Observation) -> Result<(), String> {
+        match self.writer.as_mut() {
+            Some(w) => w.intermediate(observation),
+            None => Ok(()),
+        }
     }
 
     fn after_action(

@@ -83,6 +83,15 @@ pub trait EpisodeSink {
     ) -> Result<(), String> {
         Ok(())
     }
+    /// Control periods between the mid-action observations this sink wants in
+    /// [`EpisodeSink::during_action`] (0: none). With several sinks, the shortest wins.
+    fn observe_every(&self) -> usize {
+        0
+    }
+    /// The world during an action (as [`crate::engine::Env::step_observed`] sees it).
+    fn during_action(&mut self, _observation: &Observation) -> Result<(), String> {
+        Ok(())
+    }
     /// The world after `action`.
     fn after_action(
         &mut self,
@@ -130,6 +139,12 @@ pub fn rollout(
             return fail(result, env, format!("{}: {e}", sink.part()));
         }
     }
+    let observe_every = sinks
+        .iter()
+        .map(|s| s.observe_every())
+        .filter(|&n| n > 0)
+        .min()
+        .unwrap_or(0);
     while result.steps < env.config().max_steps {
         let observation = match env.observe() {
             Ok(o) => o,
@@ -146,9 +161,20 @@ pub fn rollout(
                 return fail(result, env, format!("{}: {e}", sink.part()));
             }
         }
-        let outcome = match env.step(&action) {
-            Ok(outcome) => outcome,
-            Err(e) => return fail(result, env, e.to_string()),
+        let mut sink_error = None;
+        let stepped = env.step_observed(&action, observe_every, &mut |observation| {
+            for sink in sinks.iter_mut().filter(|s| s.observe_every() > 0) {
+                if sink_error.is_none() {
+                    if let Err(e) = sink.during_action(&observation) {
+                        sink_error = Some(format!("{}: {e}", sink.part()));
+                    }
+                }
+            }
+        });
+        let outcome = match (stepped, sink_error) {
+            (Err(e), _) => return fail(result, env, e.to_string()),
+            (_, Some(e)) => return fail(result, env, e),
+            (Ok(outcome), None) => outcome,
         };
         result.steps = outcome.steps;
         result.progress = outcome.progress;

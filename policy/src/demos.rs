@@ -10,7 +10,14 @@
 //!     steps.jsonl                   one JSON object per action: the robot state before it, the action
 //!                                   as executed, its equivalent in every action mode, a keyframe flag
 //!     <camera>/<step:06>.png        each camera's RGB frame before the action (128x128 by default)
+//!     intermediate.jsonl            optional (`collect --intermediate-every N`): the robot state
+//!                                   every N control periods during each action
+//!     <camera>/<step:06>_<k:03>.png the frames of those moments (k counts within the action)
 //! ```
+//!
+//! The intermediate moments are the dense part of RLBench's demonstrations that a keyframe
+//! (`ee_pose`) dataset otherwise drops: ARM's and PerAct's keyframe augmentation trains on them,
+//! labelled with the keyframe the arm was moving to.
 //!
 //! Actions in every mode are derived from the commanded joint and TCP targets before and after
 //! each action: `joint_position` = the joint targets after, `joint_position_delta` = their change,
@@ -52,6 +59,10 @@ pub struct Manifest {
     pub image_size: u32,
     pub control_dt: f64,
     pub harness_version: String,
+    /// Control periods between the intermediate moments saved during each `ee_pose` action (0:
+    /// none).
+    #[serde(default)]
+    pub intermediate_every: usize,
     pub episodes: Vec<DemoEpisode>,
 }
 
@@ -86,10 +97,31 @@ impl DemoStep {
     }
 }
 
+/// One line of `intermediate.jsonl`: a moment during action `step`.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+pub struct IntermediateFrame {
+    /// The action in progress.
+    pub step: usize,
+    /// The moment's number within the action (0, 1, ...), naming its frames.
+    pub index: usize,
+    pub time: f64,
+    pub state: RobotState,
+}
+
+impl IntermediateFrame {
+    /// The file of `camera`'s frame, relative to the episode's folder.
+    pub fn frame_path(&self, camera: &str) -> PathBuf {
+        Path::new(camera).join(format!("{:06}_{:03}.png", self.step, self.index))
+    }
+}
+
 /// Writes one episode's folder while it runs (used by the rollout loop).
 pub struct DemoWriter {
     dir: PathBuf,
     steps: BufWriter<File>,
+    intermediate: Option<BufWriter<File>>,
+    /// (action, moments written during it).
+    intermediate_count: (usize, usize),
     mode: ActionMode,
     control_dt: f64,
     last_gripper: Option<bool>,
@@ -119,6 +151,8 @@ impl DemoWriter {
         Ok(DemoWriter {
             dir: dir.to_path_buf(),
             steps: BufWriter::new(file),
+            intermediate: None,
+            intermediate_count: (0, 0),
             mode,
             control_dt,
             last_gripper: None,
@@ -187,7 +221,39 @@ impl DemoWriter {
         writeln!(self.steps, "{line}").map_err(|e| io(&self.dir, e))
     }
 
+    /// A moment during the action of `observation.step`: its frames and `intermediate.jsonl`.
+    pub fn intermediate(&mut self, observation: &Observation) -> Result<(), String> {
+        let (step, count) = &mut self.intermediate_count;
+        if *step != observation.step {
+            (*step, *count) = (observation.step, 0);
+        }
+        let frame = IntermediateFrame {
+            step: observation.step,
+            index: *count,
+            time: observation.time,
+            state: observation.state.clone(),
+        };
+        *count += 1;
+        for image in &observation.images {
+            let path = self.dir.join(frame.frame_path(&image.camera));
+            let png = results::png::rgb_png(image.width, image.height, &image.rgb)
+                .map_err(|e| io(&path, e))?;
+            std::fs::write(&path, png).map_err(|e| io(&path, e))?;
+        }
+        if self.intermediate.is_none() {
+            let path = self.dir.join(INTERMEDIATE_FILE);
+            let file = File::create(&path).map_err(|e| io(&path, e))?;
+            self.intermediate = Some(BufWriter::new(file));
+        }
+        let line = serde_json::to_string(&frame).expect("a moment serialises");
+        let out = self.intermediate.as_mut().expect("opened above");
+        writeln!(out, "{line}").map_err(|e| io(&self.dir, e))
+    }
+
     pub fn finish(mut self) -> Result<(), String> {
+        if let Some(out) = self.intermediate.as_mut() {
+            out.flush().map_err(|e| io(&self.dir, e))?;
+        }
         self.steps.flush().map_err(|e| io(&self.dir, e))
     }
 }
@@ -217,6 +283,25 @@ pub fn read_manifest(dir: &Path) -> Result<Manifest, String> {
 pub fn read_steps(dir: &Path) -> Result<Vec<DemoStep>, String> {
     let path = dir.join("steps.jsonl");
     let text = std::fs::read_to_string(&path).map_err(|e| io(&path, e))?;
+    text.lines()
+        .filter(|l| !l.trim().is_empty())
+        .enumerate()
+        .map(|(i, l)| {
+            serde_json::from_str(l).map_err(|e| format!("{} line {}: {e}", path.display(), i + 1))
+        })
+        .collect()
+}
+
+pub const INTERMEDIATE_FILE: &str = "intermediate.jsonl";
+
+/// Reads an episode's intermediate moments (none when it was collected without them).
+pub fn read_intermediate(dir: &Path) -> Result<Vec<IntermediateFrame>, String> {
+    let path = dir.join(INTERMEDIATE_FILE);
+    let text = match std::fs::read_to_string(&path) {
+        Ok(text) => text,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(Vec::new()),
+        Err(e) => return Err(io(&path, e)),
+    };
     text.lines()
         .filter(|l| !l.trim().is_empty())
         .enumerate()

@@ -61,6 +61,21 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     }
     assert_eq!(line["keyframe"], true, "every ee_pose action is a keyframe");
     assert!(first.join("front/000000.png").is_file());
+    // The keyframe motions' intermediate moments (every 4 control periods by default).
+    assert_eq!(manifest["intermediate_every"], 4);
+    let moments = std::fs::read_to_string(first.join("intermediate.jsonl")).unwrap();
+    let moments: Vec<serde_json::Value> = moments
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    let actions = steps.lines().count();
+    assert!(
+        moments.len() > 2 * actions,
+        "{} moments over {actions} keyframes",
+        moments.len()
+    );
+    assert!(first.join("front/000000_000.png").is_file());
+    assert!(moments.iter().all(|m| m["state"]["joints"].is_array()));
 
     let ckpt = tmp.path().join("ckpt");
     let c = ckpt.to_str().unwrap();
@@ -79,8 +94,15 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         "--autoencoder-steps",
         "6",
     ];
-    let out = run_ok(&[&train[..], &["--steps", "24", "--checkpoint-every", "12"]].concat());
+    let output = harness(&[&train[..], &["--steps", "24", "--checkpoint-every", "12"]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    let out = String::from_utf8_lossy(&output.stdout);
     assert!(out.contains("samples/s"), "{out}");
+    let said = stderr(&output);
+    assert!(
+        said.contains("intermediate moments") && !said.contains("and 0 intermediate"),
+        "the moments are samples: {said}"
+    );
     let first_stage: Vec<Vec<f64>> = log_all(&ckpt).into_iter().filter(|r| r[9] == 1.0).collect();
     assert_eq!(first_stage.len(), 6, "the autoencoder trains alone first");
     assert!(first_stage.iter().all(|r| r[6] > 0.0 && r[4] == 0.0));
@@ -98,9 +120,24 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         "optimizer.bpk",
         "train_state.json",
         "train_loss.png",
+        "resume/model.safetensors",
     ] {
         assert!(ckpt.join(file).is_file(), "{file} missing");
     }
+    // The checkpoint holds the weights' moving average; the raw weights are for --resume.
+    assert_ne!(
+        std::fs::read(ckpt.join("model.safetensors")).unwrap(),
+        std::fs::read(ckpt.join("resume/model.safetensors")).unwrap()
+    );
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.join("config.json")).unwrap()).unwrap();
+    let actions = &config["config"]["actions"];
+    assert_eq!(actions["rotation"], "six-d");
+    assert_eq!(
+        actions["low"].as_array().unwrap().len(),
+        10,
+        "xyz, 6-D, gripper"
+    );
     let png = png::Decoder::new(std::io::BufReader::new(
         std::fs::File::open(ckpt.join("train_loss.png")).unwrap(),
     ));

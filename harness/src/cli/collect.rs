@@ -36,6 +36,12 @@ pub struct CollectArgs {
     pub cameras: String,
     #[arg(long, default_value_t = 128)]
     pub image_size: u32,
+    /// Also save the robot and the cameras every N control periods (of 0.05 s) during each
+    /// keyframe's motion, for keyframe augmentation in `harness train` (ARM's and PerAct's recipe);
+    /// 0: keyframes only. Only for `ee_pose`, where one action is a whole motion; the dense
+    /// modes save every action already.
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    pub intermediate_every: usize,
 }
 
 pub fn collect(args: CollectArgs) -> Result<(), Failure> {
@@ -61,6 +67,7 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         image_size: config.image_size,
         control_dt: sim.control_dt(),
         harness_version: env!("CARGO_PKG_VERSION").into(),
+        intermediate_every: args.intermediate_every,
         episodes: Vec::new(),
     };
     let gpu = crate::render::gpu::open(None).map_err(|e| {
@@ -106,7 +113,11 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
             let dir = args.out.join(&dir_name);
             let instruction = episode.instruction.clone();
             env.reconfigure(config);
-            let mut demo = DemoSink::new(dir.clone());
+            let every = match mode {
+                policy::ActionMode::EePose => args.intermediate_every,
+                _ => 0,
+            };
+            let mut demo = DemoSink::new(dir.clone()).with_intermediate_every(every);
             let result = rollout(&mut env, episode, &start, &mut expert, &mut [&mut demo]);
             if !result.success_once {
                 failed += 1;

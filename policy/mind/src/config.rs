@@ -8,6 +8,7 @@
 //! `text_input` (the code feeds an empty prompt), `lodiff.readout` and `lodiff.timestep` (the code
 //! reads the raw v-prediction at t = 900).
 
+use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
 use policy::action::{ActionMode, MAX_EE_ROTATION, MAX_EE_TRANSLATION};
@@ -158,11 +159,83 @@ pub struct ActionSpace {
     pub mode: ActionMode,
     pub low: Vec<f64>,
     pub high: Vec<f64>,
+    /// How `ee_pose`'s orientation is predicted (checkpoints without the field: roll/pitch/yaw).
+    #[serde(default, skip_serializing_if = "RotationEncoding::is_euler")]
+    pub rotation: RotationEncoding,
+}
+
+/// An `ee_pose` orientation as the model predicts it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum RotationEncoding {
+    /// Roll, pitch, yaw (3 values): jumps by 2 pi where yaw crosses +-180 degrees.
+    #[default]
+    Euler,
+    /// The first two columns of the rotation matrix (6 values, Zhou et al. 2019): continuous
+    /// everywhere; the quaternion is formed by Gram-Schmidt at the output.
+    SixD,
+}
+
+impl RotationEncoding {
+    fn is_euler(&self) -> bool {
+        *self == RotationEncoding::Euler
+    }
+
+    /// Values per orientation.
+    pub fn dim(self) -> usize {
+        match self {
+            RotationEncoding::Euler => 3,
+            RotationEncoding::SixD => 6,
+        }
+    }
+
+    pub fn encode(self, q: &UnitQuaternion<f64>) -> Vec<f64> {
+        match self {
+            RotationEncoding::Euler => {
+                let (r, p, y) = q.euler_angles();
+                vec![r, p, y]
+            }
+            RotationEncoding::SixD => {
+                let m = q.to_rotation_matrix();
+                let m = m.matrix();
+                vec![
+                    m[(0, 0)],
+                    m[(1, 0)],
+                    m[(2, 0)],
+                    m[(0, 1)],
+                    m[(1, 1)],
+                    m[(2, 1)],
+                ]
+            }
+        }
+    }
+
+    /// The orientation of `values` (`dim()` of them); degenerate 6-D values give the identity.
+    pub fn decode(self, values: &[f64]) -> UnitQuaternion<f64> {
+        match self {
+            RotationEncoding::Euler => {
+                UnitQuaternion::from_euler_angles(values[0], values[1], values[2])
+            }
+            RotationEncoding::SixD => {
+                let a = Vector3::new(values[0], values[1], values[2]);
+                let b = Vector3::new(values[3], values[4], values[5]);
+                let Some(x) = a.try_normalize(1e-9) else {
+                    return UnitQuaternion::identity();
+                };
+                let Some(y) = (b - x * x.dot(&b)).try_normalize(1e-9) else {
+                    return UnitQuaternion::identity();
+                };
+                let z = x.cross(&y);
+                let m = Matrix3::from_columns(&[x, y, z]);
+                UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+            }
+        }
+    }
 }
 
 impl ActionSpace {
-    /// Dimensions the model predicts: `ee_pose` as position + roll/pitch/yaw + gripper (7), the
-    /// others as the mode's own vector.
+    /// Dimensions the model predicts: `ee_pose` as position + orientation + gripper (7 with
+    /// roll/pitch/yaw, 10 with 6-D rotations), the others as the mode's own vector.
     pub fn dim(&self) -> usize {
         self.low.len()
     }
@@ -201,7 +274,12 @@ impl ActionSpace {
                 [0.1; 7].into_iter().chain([1.0]).collect(),
             ),
         };
-        ActionSpace { mode, low, high }
+        ActionSpace {
+            mode,
+            low,
+            high,
+            rotation: RotationEncoding::Euler,
+        }
     }
 }
 
@@ -416,9 +494,19 @@ impl MindConfig {
             "text.context_length must hold the start and end tokens".into(),
         )?;
         let expected = match self.actions.mode {
-            ActionMode::EeDelta | ActionMode::EePose => 7,
+            ActionMode::EePose => 4 + self.actions.rotation.dim(),
+            ActionMode::EeDelta => 7,
             _ => 8,
         };
+        check(
+            self.actions.mode == ActionMode::EePose
+                || self.actions.rotation == RotationEncoding::Euler,
+            format!(
+                "actions.rotation {:?} is for ee_pose, not {}",
+                self.actions.rotation,
+                self.actions.mode.name()
+            ),
+        )?;
         check(
             self.actions.low.len() == expected && self.actions.high.len() == expected,
             format!(
@@ -432,4 +520,51 @@ impl MindConfig {
 
 fn enabled() -> bool {
     true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn six_d_rotations_round_trip_through_yaw_180_where_euler_jumps() {
+        let six = RotationEncoding::SixD;
+        for yaw in [-3.13, -1.0, 0.0, 2.0, 3.13] {
+            let q = UnitQuaternion::from_euler_angles(0.1, -0.2, yaw);
+            assert!(six.decode(&six.encode(&q)).angle_to(&q) < 1e-9);
+        }
+        let (a, b) = (
+            UnitQuaternion::from_euler_angles(3.1, 0.0, 3.13),
+            UnitQuaternion::from_euler_angles(3.1, 0.0, -3.13),
+        );
+        let gap = |e: RotationEncoding| {
+            e.encode(&a)
+                .iter()
+                .zip(e.encode(&b))
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0, f64::max)
+        };
+        assert!(gap(RotationEncoding::SixD) < 0.05, "0.023 rad apart");
+        assert!(gap(RotationEncoding::Euler) > 6.0);
+        // A perturbed prediction still decodes to a rotation near the original.
+        let noisy: Vec<f64> = six.encode(&a).iter().map(|v| v * 1.3 + 0.01).collect();
+        assert!(six.decode(&noisy).angle_to(&a) < 0.05);
+        assert_eq!(six.decode(&[0.0; 6]), UnitQuaternion::identity());
+    }
+
+    #[test]
+    fn checkpoints_without_a_rotation_field_read_as_euler() {
+        let space = ActionSpace::default_for(ActionMode::EePose);
+        let json = serde_json::to_string(&space).unwrap();
+        assert!(!json.contains("rotation"));
+        let back: ActionSpace = serde_json::from_str(&json).unwrap();
+        assert_eq!(back.rotation, RotationEncoding::Euler);
+        let six = ActionSpace {
+            rotation: RotationEncoding::SixD,
+            ..space
+        };
+        let back: ActionSpace =
+            serde_json::from_str(&serde_json::to_string(&six).unwrap()).unwrap();
+        assert_eq!(back.rotation, RotationEncoding::SixD);
+    }
 }

@@ -9,8 +9,8 @@
 //! - [`autoencoder`], [`unet`]: LoDiff-Visual; [`text`]: the instruction encoder;
 //! - [`matcher`]: DiffMatcher; [`dit`]: HiDiff-Policy's DiT;
 //! - [`model`]: the whole model, checkpoints and the inference steps;
-//! - [`train`]: the co-training losses; [`training`]: the training loop and its data pipeline
-//!   (`harness train`), [`train_plot`]: its loss curves;
+//! - [`train`]: the co-training losses; [`training`]: the training loop (`harness train`), with
+//!   its data, augmentation and latent cache in `dataset`; [`train_plot`]: its loss curves;
 //! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions.
 
 /// The ML framework MinD is written in.
@@ -18,6 +18,7 @@ pub use burn;
 
 pub mod autoencoder;
 pub mod config;
+mod dataset;
 pub mod device;
 pub mod dit;
 pub mod layers;

@@ -10,7 +10,6 @@ use std::path::Path;
 use std::time::Instant;
 
 use burn::tensor::{Device, Tensor};
-use nalgebra::UnitQuaternion;
 use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
@@ -374,7 +373,7 @@ impl Policy for MindPolicy {
 }
 
 /// A normalised model output to an action of the config's mode: [-1, 1] mapped onto the bounds,
-/// the gripper made binary (open above the middle), `ee_pose`'s roll/pitch/yaw made a quaternion.
+/// the gripper made binary (open above the middle), `ee_pose`'s orientation made a quaternion.
 pub fn to_action(config: &MindConfig, normalised: &[f64]) -> Vec<f64> {
     let space = &config.actions;
     let values: Vec<f64> = normalised
@@ -387,7 +386,7 @@ pub fn to_action(config: &MindConfig, normalised: &[f64]) -> Vec<f64> {
     let gripper = if gripper[0] > middle { 1.0 } else { 0.0 };
     let mut action = match space.mode {
         ActionMode::EePose => {
-            let q = UnitQuaternion::from_euler_angles(arm[3], arm[4], arm[5]);
+            let q = space.rotation.decode(&arm[3..]);
             vec![arm[0], arm[1], arm[2], q.w, q.i, q.j, q.k]
         }
         _ => arm.to_vec(),

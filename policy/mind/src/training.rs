@@ -7,25 +7,21 @@
 use std::collections::HashMap;
 use std::io::Write;
 use std::path::{Path, PathBuf};
-use std::rc::Rc;
 use std::time::Instant;
 
-use crate::config::{ActionSpace, MindConfig, STATE_DIM};
+use crate::config::{MindConfig, RotationEncoding};
+use crate::dataset::{action_space, all_moments, load_data, ClipSource, Sampler};
 use crate::device::MindDevice;
-use crate::layers::from_vec;
-use crate::model::{state_features, Mind};
-use crate::train::{autoencoder_losses, losses, Batch, LossValues, LossWeights};
-use burn::module::Module;
+use crate::model::{Mind, MindNet};
+use crate::train::{autoencoder_losses, losses, LossValues, LossWeights};
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::optim::grad_clipping::GradientClippingConfig;
 use burn::optim::{AdamWConfig, GradientsParams};
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Tensor;
 use clap::{Args, ValueEnum};
-use nalgebra::{Quaternion, UnitQuaternion};
 use policy::ActionMode;
-use robots::random::{index, uniform, ChaCha8Rng, SeedableRng};
+use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
-
-use policy::demos::{read_manifest, read_steps, DemoStep};
 
 /// Why a training did not run or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -107,303 +103,75 @@ pub struct TrainArgs {
     /// build with --features cuda). The checkpoint is the same on every device.
     #[arg(long, default_value_t = MindDevice::Cpu, value_name = "DEVICE")]
     pub device: MindDevice,
+    /// How an `ee_pose` model predicts orientations: six-d (continuous) or euler (roll/pitch/yaw,
+    /// as checkpoints before it).
+    #[arg(long, value_enum, default_value_t = RotationEncoding::SixD)]
+    pub rotation: RotationEncoding,
+    /// Train on the keyframes alone, leaving out the intermediate moments an `ee_pose` dataset
+    /// was collected with (`collect --intermediate-every`).
+    #[arg(long)]
+    pub keyframes_only: bool,
+    /// The random shift's reach in pixels (DrQ's +-4 at 128 px; 0: none).
+    #[arg(long, default_value_t = 4, value_name = "PX")]
+    pub shift: usize,
+    /// Augmented variants of every frame in the frozen autoencoder's latent cache (the first is
+    /// the frame as it is): the co-training stage's image augmentation.
+    #[arg(long, default_value_t = 4, value_name = "N")]
+    pub latent_variants: usize,
+    /// Decay of the exponential moving average of the weights that each checkpoint holds for
+    /// evaluation (Diffusion Policy's 0.999, warmed up as timm does); 0: the raw weights. The raw
+    /// weights go to `resume/` in --out for `--resume`.
+    #[arg(long, default_value_t = 0.999, value_name = "DECAY")]
+    pub ema_decay: f64,
 }
 
-struct Episode {
-    dir: PathBuf,
-    instruction: String,
-    steps: Vec<DemoStep>,
+/// The exponential moving average of the co-trained weights.
+struct Ema {
+    decay: f64,
+    net: MindNet,
 }
 
-/// The actions as the model represents them: `ee_pose` with roll/pitch/yaw instead of a quaternion.
-fn model_action(step: &DemoStep, mode: ActionMode) -> Vec<f64> {
-    let a = step.action_in(mode);
-    match mode {
-        ActionMode::EePose => {
-            let q = UnitQuaternion::from_quaternion(Quaternion::new(a[3], a[4], a[5], a[6]));
-            let (r, p, y) = q.euler_angles();
-            vec![a[0], a[1], a[2], r, p, y, a[7]]
-        }
-        _ => a.to_vec(),
+impl Ema {
+    /// Folds in the weights after co-training step `step` (0-based); early steps use a lower
+    /// decay, (1 + step) / (10 + step), so that the random initialisation fades fast.
+    fn update(&mut self, net: &MindNet, step: usize) {
+        let decay = self.decay.min((1 + step) as f64 / (10 + step) as f64);
+        let mut current = Collect(HashMap::new());
+        net.valid().visit(&mut current);
+        self.net = self.net.clone().map(&mut Blend {
+            decay,
+            current: current.0,
+        });
     }
 }
 
-fn quantile(values: &mut [f64], q: f64) -> f64 {
-    values.sort_by(f64::total_cmp);
-    values[((values.len() - 1) as f64 * q).round() as usize]
+/// Every parameter, flattened, by id.
+struct Collect(HashMap<ParamId, Tensor<1>>);
+
+impl ModuleVisitor for Collect {
+    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+        let value = param.val();
+        let n = value.shape().num_elements();
+        self.0.insert(param.id, value.reshape([n]));
+    }
 }
 
-/// OpenVLA's bounds: q01 and q99 per dimension; the gripper keeps 0..1.
-fn action_space(episodes: &[Episode], mode: ActionMode) -> ActionSpace {
-    let rows: Vec<Vec<f64>> = episodes
-        .iter()
-        .flat_map(|e| e.steps.iter().map(|s| model_action(s, mode)))
-        .collect();
-    let dim = rows[0].len();
-    let (mut low, mut high) = (Vec::new(), Vec::new());
-    for d in 0..dim {
-        if d == dim - 1 {
-            low.push(0.0);
-            high.push(1.0);
-            continue;
-        }
-        let mut column: Vec<f64> = rows.iter().map(|r| r[d]).collect();
-        let (lo, hi) = (quantile(&mut column, 0.01), quantile(&mut column, 0.99));
-        let pad = if hi - lo < 1e-6 { 1e-3 } else { 0.0 };
-        low.push(lo - pad);
-        high.push(hi + pad);
-    }
-    ActionSpace { mode, low, high }
+struct Blend {
+    decay: f64,
+    current: HashMap<ParamId, Tensor<1>>,
 }
 
-fn load_data(dirs: &[PathBuf]) -> Result<(Vec<Episode>, ActionMode, usize), TrainError> {
-    let mut episodes = Vec::new();
-    let mut mode = None;
-    let mut image_size = 0;
-    for dir in dirs {
-        let manifest = read_manifest(dir).map_err(|e| TrainError::Input(format!("--data: {e}")))?;
-        image_size = manifest.image_size as usize;
-        if !manifest.cameras.iter().any(|c| c == "front") {
-            return Err(TrainError::Input(format!(
-                "--data {}: MinD trains on the front camera, which it lacks",
-                dir.display()
-            )));
-        }
-        for e in manifest.episodes {
-            if *mode.get_or_insert(e.action_mode) != e.action_mode {
-                return Err(TrainError::Input(format!(
-                    "--data: {} is in {}, others in {}; a model predicts one action mode (train \
-                     RLBench's ee_pose and the real tasks' ee_delta data apart)",
-                    e.dir,
-                    e.action_mode.name(),
-                    mode.expect("set").name()
-                )));
-            }
-            let path = dir.join(&e.dir);
-            let steps = read_steps(&path).map_err(|e| TrainError::Input(format!("--data: {e}")))?;
-            if !steps.is_empty() {
-                episodes.push(Episode {
-                    dir: path,
-                    instruction: e.instruction,
-                    steps,
-                });
-            }
-        }
-    }
-    let mode = mode.ok_or_else(|| TrainError::Input("--data: no episodes".into()))?;
-    Ok((episodes, mode, image_size))
-}
-
-/// A frame as [3, S, S] values in [-1, 1]: cropped at (x0, y0) to `crop` pixels and resized back
-/// (nearest), brightness and contrast jittered.
-fn augmented(
-    rgb: &[u8],
-    side: usize,
-    crop: usize,
-    x0: usize,
-    y0: usize,
-    gain: f64,
-    bias: f64,
-) -> Vec<f32> {
-    let mut out = vec![0f32; 3 * side * side];
-    for y in 0..side {
-        let sy = y0 + y * crop / side;
-        for x in 0..side {
-            let sx = x0 + x * crop / side;
-            for c in 0..3 {
-                let v = rgb[(sy * side + sx) * 3 + c] as f64 / 255.0;
-                let v = ((v - 0.5) * gain + 0.5 + bias).clamp(0.0, 1.0);
-                out[c * side * side + y * side + x] = (2.0 * v - 1.0) as f32;
-            }
-        }
-    }
-    out
-}
-
-struct Sampler<'a> {
-    episodes: &'a [Episode],
-    index: Vec<(usize, usize)>,
-    space: ActionSpace,
-    chunk: usize,
-    frames: usize,
-    stride: usize,
-    side: usize,
-    cache: HashMap<PathBuf, Rc<Vec<u8>>>,
-    /// Frozen-autoencoder latents [C, h, w] of every (episode, step)'s front frame.
-    latents: HashMap<(usize, usize), Vec<f32>>,
-    latent_shape: [usize; 3],
-}
-
-impl Sampler<'_> {
-    /// A front frame's RGB bytes, shared with the cache rather than copied.
-    fn frame(&mut self, episode: usize, step: usize) -> Result<Rc<Vec<u8>>, TrainError> {
-        let path = self.episodes[episode]
-            .dir
-            .join("front")
-            .join(format!("{step:06}.png"));
-        if let Some(rgb) = self.cache.get(&path) {
-            return Ok(Rc::clone(rgb));
-        }
-        let (w, h, rgb) = results::png::read_rgb(&path)
-            .map_err(|e| TrainError::Input(format!("{}: {e}", path.display())))?;
-        if w as usize != self.side || h as usize != self.side {
-            return Err(TrainError::Input(format!(
-                "{}: {w}x{h}, expected {}px",
-                path.display(),
-                self.side
-            )));
-        }
-        let rgb = Rc::new(rgb);
-        // Small datasets stay in memory (20,000 frames of 128 px: about 1 GB); larger ones are
-        // read as needed.
-        if self.cache.len() < 20_000 {
-            self.cache.insert(path, Rc::clone(&rgb));
-        }
-        Ok(rgb)
-    }
-
-    /// Augmented single frames, random `window`-pixel crops of them [N, 3, window, window] (stage
-    /// one: the autoencoder is convolutional, so crops train it at a fraction of the cost).
-    fn frames(
-        &mut self,
-        count: usize,
-        window: usize,
-        rng: &mut ChaCha8Rng,
-        device: &Device,
-    ) -> Result<Tensor<4>, TrainError> {
-        let side = self.side;
-        let window = window.min(side);
-        let mut pixels = Vec::with_capacity(count * 3 * window * window);
-        for _ in 0..count {
-            let (e, t) = self.index[index(rng, self.index.len())];
-            let crop = (side as f64 * uniform(rng, 0.9, 1.0)).round() as usize;
-            let (x0, y0) = (index(rng, side - crop + 1), index(rng, side - crop + 1));
-            let (gain, bias) = (uniform(rng, 0.8, 1.2), uniform(rng, -0.1, 0.1));
-            let rgb = self.frame(e, self.episodes[e].steps[t].step)?;
-            let full = augmented(&rgb, side, crop, x0, y0, gain, bias);
-            let (wx, wy) = (index(rng, side - window + 1), index(rng, side - window + 1));
-            for c in 0..3 {
-                for y in wy..wy + window {
-                    let row = c * side * side + y * side;
-                    pixels.extend_from_slice(&full[row + wx..row + wx + window]);
-                }
-            }
-        }
-        Ok(from_vec(pixels, [count, 3, window, window], device))
-    }
-
-    /// Encodes every front frame once with the (now frozen) autoencoder's mean.
-    fn cache_latents(&mut self, mind: &Mind) -> Result<(), TrainError> {
-        let side = self.side;
-        let all: Vec<(usize, usize)> = self.index.clone();
-        // Inference only: off the autodiff graph.
-        let autoencoder = mind.net.autoencoder.valid();
-        let plain = mind.device.clone().without_autodiff();
-        for group in all.chunks(32) {
-            let mut pixels = Vec::with_capacity(group.len() * 3 * side * side);
-            for &(e, t) in group {
-                let rgb = self.frame(e, self.episodes[e].steps[t].step)?;
-                pixels.extend(augmented(&rgb, side, side, 0, 0, 1.0, 0.0));
-            }
-            let images = from_vec(pixels, [group.len(), 3, side, side], &plain);
-            let latents = autoencoder.encode(images);
-            let [_, c, h, w] = latents.dims();
-            self.latent_shape = [c, h, w];
-            let size = c * h * w;
-            let values = crate::layers::to_vec(latents);
-            for (i, key) in group.iter().enumerate() {
-                self.latents
-                    .insert(*key, values[i * size..(i + 1) * size].to_vec());
-            }
-        }
-        Ok(())
-    }
-
-    /// `source`: what the clips are made of; `None` leaves them out (the action-only model never
-    /// sees them).
-    fn batch(
-        &mut self,
-        size: usize,
-        source: Option<ClipSource>,
-        rng: &mut ChaCha8Rng,
-        device: &Device,
-    ) -> Result<Batch, TrainError> {
-        let (side, frames, chunk) = (self.side, self.frames, self.chunk);
-        let dim = self.space.dim();
-        let (mut pixels, mut states, mut actions, mut instructions) =
-            (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for _ in 0..size {
-            let (e, t) = self.index[index(rng, self.index.len())];
-            let steps = &self.episodes[e].steps;
-            let crop = (side as f64 * uniform(rng, 0.9, 1.0)).round() as usize;
-            let (x0, y0) = (index(rng, side - crop + 1), index(rng, side - crop + 1));
-            let (gain, bias) = (uniform(rng, 0.8, 1.2), uniform(rng, -0.1, 0.1));
-            for k in 0..frames * usize::from(source.is_some()) {
-                let at = (t + k * self.stride).min(steps.len() - 1);
-                if source == Some(ClipSource::Latents) {
-                    pixels.extend(self.latents[&(e, at)].iter().copied());
-                } else {
-                    let rgb = self.frame(e, steps[at].step)?;
-                    pixels.extend(augmented(&rgb, side, crop, x0, y0, gain, bias));
-                }
-            }
-            states.extend(state_features(&self.episodes[e].steps[t].state));
-            let steps = &self.episodes[e].steps;
-            let mode = self.space.mode;
-            for k in 0..chunk {
-                let action = match steps.get(t + k) {
-                    Some(s) => model_action(s, mode),
-                    // Past the end: hold still (zero deltas, the last pose or targets).
-                    None => {
-                        let mut last = model_action(steps.last().expect("non-empty"), mode);
-                        if matches!(
-                            mode,
-                            ActionMode::EeDelta
-                                | ActionMode::JointPositionDelta
-                                | ActionMode::JointVelocity
-                        ) {
-                            let n = last.len() - 1;
-                            last[..n].iter_mut().for_each(|v| *v = 0.0);
-                        }
-                        last
-                    }
-                };
-                for (d, v) in action.iter().enumerate() {
-                    let (lo, hi) = (self.space.low[d], self.space.high[d]);
-                    actions.push((2.0 * (v - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) as f32);
-                }
-            }
-            instructions.push(self.episodes[e].instruction.clone());
-        }
-        let [c, h, w] = self.latent_shape;
-        let (frames_tensor, latents) = match source {
-            // [B, T, C, h, w] -> [B, C, T, h, w]
-            Some(ClipSource::Latents) => {
-                let clips: Tensor<5> = from_vec(pixels, [size, frames, c, h, w], device);
-                (None, Some(clips.swap_dims(1, 2)))
-            }
-            Some(ClipSource::Frames) => (
-                Some(from_vec(pixels, [size, frames, 3, side, side], device)),
-                None,
-            ),
-            None => (None, None),
+impl ModuleMapper for Blend {
+    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
+        let Some(current) = self.current.remove(&param.id) else {
+            return param;
         };
-        Ok(Batch {
-            frames: frames_tensor,
-            latents,
-            instructions,
-            states: from_vec(states, [size, STATE_DIM], device),
-            actions: from_vec(actions, [size, chunk, dim], device),
+        let decay = self.decay;
+        param.map(|average| {
+            let dims = average.dims();
+            average * decay + current.reshape(dims) * (1.0 - decay)
         })
     }
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-enum ClipSource {
-    /// The frozen autoencoder's cached latents.
-    Latents,
-    /// Augmented frames, for an autoencoder that trains with the rest.
-    Frames,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -439,7 +207,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             "--lambda-action must be positive: the policy is the point".into(),
         ));
     }
-    let (episodes, mode, side) = load_data(&args.data)?;
+    let (episodes, mode, side) = load_data(&args.data, !args.keyframes_only)?;
     let mut config = MindConfig::preset(&args.config, mode).ok_or_else(|| {
         TrainError::Input(format!(
             "--config '{}': the presets are tiny, small, base",
@@ -452,7 +220,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             config.name, config.image_size, config.image_size
         )));
     }
-    config.actions = action_space(&episodes, mode);
+    config.actions = action_space(&episodes, mode, args.rotation);
     config.video_pathway = args.ablation != Ablation::ActionOnly;
     let weights = LossWeights {
         video: if matches!(args.ablation, Ablation::NoVideoLoss | Ablation::ActionOnly) {
@@ -486,7 +254,12 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
         let state: TrainState = serde_json::from_str(&text)
             .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
-        let mind = Mind::load_on(&args.out, device.clone())
+        // Trainings from before the weight average kept their raw weights in --out itself.
+        let raw = match args.out.join(RESUME_DIR) {
+            dir if dir.is_dir() => dir,
+            _ => args.out.clone(),
+        };
+        let mind = Mind::load_on(&raw, device.clone())
             .map_err(|e| TrainError::Input(format!("--resume: {e}")))?;
         optimizer = optimizer.load(&optimizer_path).map_err(|e| {
             TrainError::Input(format!("--resume: {}: {e:?}", optimizer_path.display()))
@@ -525,28 +298,29 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     let stride = args
         .frame_stride
         .unwrap_or(if mode == ActionMode::EePose { 1 } else { 4 });
-    let index: Vec<(usize, usize)> = episodes
-        .iter()
-        .enumerate()
-        .flat_map(|(e, ep)| (0..ep.steps.len()).map(move |t| (e, t)))
-        .collect();
+    let samples = all_moments(&episodes);
+    let keyframes: usize = episodes.iter().map(|e| e.steps.len()).sum();
     let mut sampler = Sampler {
         episodes: &episodes,
-        index,
+        samples,
         space: mind.config.actions.clone(),
         chunk: mind.config.dit.chunk,
         frames: mind.config.frames,
         stride,
         side,
+        shift: args.shift,
         cache: HashMap::new(),
         latents: HashMap::new(),
+        latent_variants: args.latent_variants.max(1),
         latent_shape: [0; 3],
     };
     eprintln!(
-        "training MinD {} on {} episodes ({} samples, {}) for {} steps of {}; ablation {:?}",
+        "training MinD {} on {} episodes ({} samples: {keyframes} recorded steps and {} \
+         intermediate moments, {}) for {} steps of {}; ablation {:?}",
         mind.config.name,
         episodes.len(),
-        sampler.index.len(),
+        sampler.samples.len(),
+        sampler.samples.len() - keyframes,
         mode.name(),
         args.steps,
         args.batch,
@@ -604,17 +378,30 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 );
             }
             if state.autoencoder_step % args.checkpoint_every == 0 {
-                save(&mind, &optimizer, &state, &args.out)?;
+                save(&mut mind, None, &optimizer, &state, &args.out)?;
             }
         }
         let began = Instant::now();
-        sampler.cache_latents(&mind)?;
+        sampler.cache_latents(&mind, args.seed)?;
         eprintln!(
-            "autoencoder frozen: {} frames encoded in {:.1} s",
+            "autoencoder frozen: {} frame variants encoded in {:.1} s",
             sampler.latents.len(),
             began.elapsed().as_secs_f64()
         );
     }
+    let mut ema = match (args.ema_decay > 0.0, args.resume && state.step > 0) {
+        (false, _) => None,
+        (true, false) => Some(mind.net.valid()),
+        (true, true) => Some(
+            Mind::load_on(&args.out, device.clone().without_autodiff())
+                .map_err(|e| TrainError::Input(format!("--resume: {e}")))?
+                .net,
+        ),
+    }
+    .map(|net| Ema {
+        decay: args.ema_decay,
+        net,
+    });
     while state.step < args.steps {
         let began = Instant::now();
         let mut rng = step_rng(2, state.step);
@@ -636,6 +423,9 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         let grads = GradientsParams::from_grads(loss.backward(), &mind.net);
         let lr = learning_rate(&args, state.step);
         mind.net = optimizer.step(lr, mind.net.clone(), grads);
+        if let Some(ema) = ema.as_mut() {
+            ema.update(&mind.net, state.step);
+        }
         let seconds = began.elapsed().as_secs_f64();
         state.step += 1;
         state.seconds += seconds;
@@ -649,7 +439,13 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             );
         }
         if state.step % args.checkpoint_every == 0 || state.step == args.steps {
-            save(&mind, &optimizer, &state, &args.out)?;
+            save(
+                &mut mind,
+                ema.as_ref().map(|e| &e.net),
+                &optimizer,
+                &state,
+                &args.out,
+            )?;
         }
     }
     println!(
@@ -665,14 +461,29 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     Ok(())
 }
 
+/// The raw weights, for `--resume`, under --out.
+const RESUME_DIR: &str = "resume";
+
+/// The checkpoint in `out` (the weight average where there is one, else the raw weights), the raw
+/// weights in `out/resume`, the optimizer, the training state and the loss plot.
 fn save(
-    mind: &Mind,
+    mind: &mut Mind,
+    average: Option<&MindNet>,
     optimizer: &burn::optim::ModuleOptimizer,
     state: &TrainState,
     out: &Path,
 ) -> Result<(), TrainError> {
-    mind.save(out)
-        .map_err(|e| TrainError::Input(e.to_string()))?;
+    let error = |e: crate::model::MindError| TrainError::Input(e.to_string());
+    mind.save(&out.join(RESUME_DIR)).map_err(error)?;
+    match average {
+        Some(average) => {
+            let raw = std::mem::replace(&mut mind.net, average.clone());
+            let saved = mind.save(out);
+            mind.net = raw;
+            saved.map_err(error)?;
+        }
+        None => mind.save(out).map_err(error)?,
+    }
     optimizer.save(out.join("optimizer.bpk")).map_err(|e| {
         TrainError::Input(format!("{}: {e:?}", out.join("optimizer.bpk").display()))
     })?;
