@@ -189,7 +189,53 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         .iter()
         .all(|r| r[3] == 0.0 && r[5] == 0.0 && r[4] > 0.0));
 
+    // A model conditioned on its previous action trains and drives an episode.
+    let previous = tmp.path().join("previous-action");
+    let p = previous.to_str().unwrap();
+    run_ok(&[
+        "train",
+        "--data",
+        d,
+        "--out",
+        p,
+        "--steps",
+        "3",
+        "--batch",
+        "2",
+        "--autoencoder-steps",
+        "2",
+        "--latent-variants",
+        "1",
+        "--previous-action",
+    ]);
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(previous.join("config.json")).unwrap())
+            .unwrap();
+    assert_eq!(config["config"]["previous_action"], true);
+    let run = tmp.path().join("run-previous");
+    run_ok(&[
+        "--task",
+        "close_box",
+        "--policy",
+        "mind",
+        "--checkpoint",
+        p,
+        "--trials",
+        "1",
+        "--max-steps",
+        "3",
+        "--cameras",
+        "front",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+
     // Bad input names itself.
+    for (flag, value) in [("--ema-decay", "1.5"), ("--latent-variants", "0")] {
+        let output = harness(&["train", "--data", d, "--out", c, flag, value]);
+        assert_eq!(output.status.code(), Some(2), "{flag} {value}");
+        assert!(stderr(&output).contains(flag), "{}", stderr(&output));
+    }
     let output = harness(&[
         "train",
         "--data",

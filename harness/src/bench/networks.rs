@@ -10,7 +10,7 @@ use burn::optim::grad_clipping::GradientClippingConfig;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::{Device, Tensor};
 use mind::burn;
-use mind::config::{MindConfig, STATE_DIM};
+use mind::config::MindConfig;
 use mind::layers::from_vec;
 use mind::model::Mind;
 use serde::Serialize;
@@ -122,7 +122,7 @@ pub fn measure(
         frames
     };
     let (chunk, action_dim, hidden) = (config.dit.chunk, config.actions.dim(), config.dit.hidden);
-    let condition_dim = STATE_DIM + config.text.width;
+    let condition_dim = config.condition_state_dim() + config.text.width;
     let t_unet = config.lodiff.timestep as f32;
     let instruction = "close the lid on the box";
     let crop = 64.min(side);

@@ -132,7 +132,11 @@ pub fn measure(mind: &Mind, device: MindDevice, calls: usize, warmup: usize) -> 
     let matcher_ms = time(calls, warmup, || mind.match_latent(&latent).into_data());
     let tokens = mind.match_latent(&latent);
     let hidiff_ms = time(calls, warmup, || {
-        mind.plan(mind.condition(&state, &text), tokens.clone(), &mut rng)
+        mind.plan(
+            mind.condition(&state, None, &text),
+            tokens.clone(),
+            &mut rng,
+        )
     });
 
     let stage = |name, parameters, (median_ms, min_ms, max_ms): (f64, f64, f64)| Stage {

@@ -49,7 +49,7 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
             .unwrap_or(0);
         println!(
             "  {}: {} actions, preset {}, {:.2} M parameters, {:.1} MB of weights, video pathway \
-             {}\n    provenance: {}",
+             {}, condition: state{}\n    provenance: {}",
             dir.display(),
             mind.config.actions.mode.name(),
             mind.config.name,
@@ -59,6 +59,11 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
                 "on"
             } else {
                 "off (action only)"
+            },
+            if mind.config.previous_action {
+                " and previous action"
+            } else {
+                ""
             },
             mind.provenance
         );

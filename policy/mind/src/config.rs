@@ -30,6 +30,11 @@ pub struct MindConfig {
     /// Table 3), which is trained and run with its video tokens zero and never runs LoDiff.
     #[serde(default = "enabled")]
     pub video_pathway: bool,
+    /// Whether the condition token also reads the action the policy took last (in the model's
+    /// units, with a flag for the first step, which has none). Off in checkpoints without it:
+    /// conditioning on past actions can teach a model to copy them (de Haan et al., 2019).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub previous_action: bool,
     pub autoencoder: AutoencoderConfig,
     pub unet: UnetConfig,
     pub text: TextConfig,
@@ -240,6 +245,32 @@ impl ActionSpace {
         self.low.len()
     }
 
+    /// An action of the mode as the model represents it: `ee_pose` with `rotation` instead of a
+    /// quaternion, the others unchanged.
+    pub fn model_values(mode: ActionMode, rotation: RotationEncoding, action: &[f64]) -> Vec<f64> {
+        match mode {
+            ActionMode::EePose => {
+                let q = UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+                    action[3], action[4], action[5], action[6],
+                ));
+                let mut values = vec![action[0], action[1], action[2]];
+                values.extend(rotation.encode(&q));
+                values.push(action[7]);
+                values
+            }
+            _ => action.to_vec(),
+        }
+    }
+
+    /// Model values mapped onto [-1, 1] by the bounds (clamped outside them).
+    pub fn normalise(&self, values: &[f64]) -> Vec<f32> {
+        values
+            .iter()
+            .zip(self.low.iter().zip(&self.high))
+            .map(|(v, (lo, hi))| (2.0 * (v - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) as f32)
+            .collect()
+    }
+
     /// Bounds from the mode's own limits, for a model no data has normalised yet.
     pub fn default_for(mode: ActionMode) -> ActionSpace {
         use std::f64::consts::PI;
@@ -286,6 +317,14 @@ impl ActionSpace {
 /// Robot state features the condition token sees: joints (7), TCP position (3) and quaternion (4),
 /// finger opening (1).
 pub const STATE_DIM: usize = 15;
+
+impl MindConfig {
+    /// Features the condition token reads besides the instruction: the robot state, and with
+    /// `previous_action` the last action and a flag that there was one.
+    pub fn condition_state_dim(&self) -> usize {
+        STATE_DIM + usize::from(self.previous_action) * (self.actions.dim() + 1)
+    }
+}
 
 pub const PRESETS: [&str; 3] = ["tiny", "small", "base"];
 
@@ -394,6 +433,7 @@ impl MindConfig {
             camera: "front".to_string(),
             text_input: true,
             video_pathway: true,
+            previous_action: false,
             autoencoder,
             unet,
             text,
@@ -520,6 +560,10 @@ impl MindConfig {
 
 fn enabled() -> bool {
     true
+}
+
+fn is_false(value: &bool) -> bool {
+    !value
 }
 
 #[cfg(test)]

@@ -12,14 +12,13 @@ use std::rc::Rc;
 
 use burn::module::Module;
 use burn::tensor::{Device, Tensor};
-use nalgebra::{Quaternion, UnitQuaternion};
 use policy::demos::{read_intermediate, read_manifest, read_steps, DemoStep, IntermediateFrame};
 use policy::ActionMode;
 use robots::random::{index, uniform, ChaCha8Rng, SeedableRng};
 
-use crate::config::{ActionSpace, RotationEncoding, STATE_DIM};
+use crate::config::{ActionSpace, MindConfig, RotationEncoding};
 use crate::layers::from_vec;
-use crate::model::{state_features, Mind};
+use crate::model::{condition_features, Mind};
 use crate::train::Batch;
 use crate::training::TrainError;
 
@@ -46,17 +45,7 @@ pub(crate) fn model_action(
     mode: ActionMode,
     rotation: RotationEncoding,
 ) -> Vec<f64> {
-    let a = step.action_in(mode);
-    match mode {
-        ActionMode::EePose => {
-            let q = UnitQuaternion::from_quaternion(Quaternion::new(a[3], a[4], a[5], a[6]));
-            let mut values = vec![a[0], a[1], a[2]];
-            values.extend(rotation.encode(&q));
-            values.push(a[7]);
-            values
-        }
-        _ => a.to_vec(),
-    }
+    ActionSpace::model_values(mode, rotation, &step.action_in(mode))
 }
 
 fn quantile(values: &mut [f64], q: f64) -> f64 {
@@ -239,7 +228,8 @@ pub(crate) struct Sampler<'a> {
     pub episodes: &'a [Episode],
     /// The observations samples start from.
     pub samples: Vec<Moment>,
-    pub space: ActionSpace,
+    /// The model's config: its action space, and what its condition reads.
+    pub config: MindConfig,
     pub chunk: usize,
     pub frames: usize,
     pub stride: usize,
@@ -377,9 +367,11 @@ impl Sampler<'_> {
         device: &Device,
     ) -> Result<Batch, TrainError> {
         let (side, frames, chunk) = (self.side, self.frames, self.chunk);
-        let dim = self.space.dim();
+        let space = self.config.actions.clone();
+        let dim = space.dim();
         let (mut pixels, mut states, mut actions, mut instructions) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
+        let mut condition_dim = 0;
         for _ in 0..size {
             let start = self.samples[index(rng, self.samples.len())];
             let augmentation = Augmentation::draw(rng, self.shift);
@@ -398,8 +390,16 @@ impl Sampler<'_> {
                 Some(i) => &episode.moments[i].1.state,
                 None => &episode.steps[start.step].state,
             };
-            states.extend(state_features(state));
-            let (mode, rotation) = (self.space.mode, self.space.rotation);
+            let (mode, rotation) = (space.mode, space.rotation);
+            // The policy's last action before this moment: the previous recorded step (during a
+            // motion, too, since the policy plans only when an action has finished).
+            let previous = start
+                .step
+                .checked_sub(1)
+                .map(|p| episode.steps[p].action_in(mode));
+            let condition = condition_features(&self.config, state, previous);
+            condition_dim = condition.len();
+            states.extend(condition);
             for k in 0..chunk {
                 let action = match episode.steps.get(start.step + k) {
                     Some(s) => model_action(s, mode, rotation),
@@ -419,10 +419,7 @@ impl Sampler<'_> {
                         last
                     }
                 };
-                for (d, v) in action.iter().enumerate() {
-                    let (lo, hi) = (self.space.low[d], self.space.high[d]);
-                    actions.push((2.0 * (v - lo) / (hi - lo) - 1.0).clamp(-1.0, 1.0) as f32);
-                }
+                actions.extend(space.normalise(&action));
             }
             instructions.push(episode.instruction.clone());
         }
@@ -443,7 +440,7 @@ impl Sampler<'_> {
             frames: frames_tensor,
             latents,
             instructions,
-            states: from_vec(states, [size, STATE_DIM], device),
+            states: from_vec(states, [size, condition_dim], device),
             actions: from_vec(actions, [size, chunk, dim], device),
         })
     }

@@ -14,7 +14,7 @@ use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 
 use super::autoencoder::Autoencoder;
-use super::config::{MindConfig, Readout, STATE_DIM};
+use super::config::{ActionSpace, MindConfig, Readout, STATE_DIM};
 use super::dit::Dit;
 use super::layers::{from_vec, to_vec};
 use super::matcher::DiffMatcher;
@@ -51,7 +51,7 @@ impl MindNet {
             dit: Dit::new(
                 &config.dit,
                 config.actions.dim(),
-                STATE_DIM + config.text.width,
+                config.condition_state_dim() + config.text.width,
                 device,
             ),
         }
@@ -138,6 +138,30 @@ pub fn state_features(state: &RobotState) -> [f32; STATE_DIM] {
         *v = *q as f32;
     }
     values[STATE_DIM - 1] = (state.gripper_opening * 12.5) as f32;
+    values
+}
+
+/// What the condition token reads besides the instruction, [`MindConfig::condition_state_dim`]
+/// values: the robot state and, where the config asks for it, `previous` (an action of the
+/// config's mode, as the policy took it) normalised like the targets, then 1 (0 and zeros before
+/// the first action).
+pub fn condition_features(
+    config: &MindConfig,
+    state: &RobotState,
+    previous: Option<&[f64]>,
+) -> Vec<f32> {
+    let mut values = state_features(state).to_vec();
+    if config.previous_action {
+        let space = &config.actions;
+        match previous {
+            Some(action) => {
+                let model = ActionSpace::model_values(space.mode, space.rotation, action);
+                values.extend(space.normalise(&model));
+                values.push(1.0);
+            }
+            None => values.extend(std::iter::repeat_n(0.0, space.dim() + 1)),
+        }
+    }
     values
 }
 
@@ -474,9 +498,17 @@ impl Mind {
             .forward(latent.clip.clone(), &[latent.timestep])
     }
 
-    /// The condition features: the robot state and the pooled instruction, [1, STATE_DIM + width].
-    pub fn condition(&self, state: &RobotState, text: &TextFeatures) -> Tensor<2> {
-        let state = from_vec(state_features(state).to_vec(), [1, STATE_DIM], &self.device);
+    /// The condition features: the robot state, the previous action where the config reads it
+    /// (see [`condition_features`]) and the pooled instruction, [1, condition_state_dim + width].
+    pub fn condition(
+        &self,
+        state: &RobotState,
+        previous: Option<&[f64]>,
+        text: &TextFeatures,
+    ) -> Tensor<2> {
+        let features = condition_features(&self.config, state, previous);
+        let dim = features.len();
+        let state = from_vec(features, [1, dim], &self.device);
         Tensor::cat(vec![state, text.pooled.clone()], 1)
     }
 

@@ -105,6 +105,8 @@ struct Episode {
     /// The tokens z_t HiDiff reads and the step they were made at.
     tokens: Option<(Tensor<3>, usize)>,
     queue: VecDeque<Vec<f64>>,
+    /// The last action returned, for a model conditioned on it.
+    previous: Option<Vec<f64>>,
     times: StageTimes,
 }
 
@@ -263,7 +265,7 @@ impl MindPolicy {
             .expect("a latent before a plan")
             .0
             .clone();
-        let condition = mind.condition(state, &episode.text);
+        let condition = mind.condition(state, episode.previous.as_deref(), &episode.text);
         let chunk = mind.plan(condition, tokens, &mut episode.rng);
         episode.times.hidiff_calls += 1;
         episode.times.hidiff_s += started.elapsed().as_secs_f64();
@@ -297,6 +299,7 @@ impl Policy for MindPolicy {
             text: mind.encode_instruction(instruction),
             tokens: None,
             queue: VecDeque::new(),
+            previous: None,
             times: StageTimes::default(),
         });
         Ok(())
@@ -331,7 +334,9 @@ impl Policy for MindPolicy {
         episode.times.actions += 1;
         episode.times.latent_age_sum += age;
         episode.times.latent_age_max = episode.times.latent_age_max.max(age);
-        Ok(to_action(&mind.config, &normalised))
+        let action = to_action(&mind.config, &normalised);
+        episode.previous = Some(action.clone());
+        Ok(action)
     }
 
     fn notes(&self) -> String {

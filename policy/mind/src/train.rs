@@ -29,7 +29,7 @@ pub struct Batch {
     /// latent-diffusion recipe: a first stage trained apart, then fixed).
     pub latents: Option<Tensor<5>>,
     pub instructions: Vec<String>,
-    /// [B, STATE_DIM].
+    /// [B, condition_state_dim]: the condition features (`model::condition_features`).
     pub states: Tensor<2>,
     /// [B, chunk, A].
     pub actions: Tensor<3>,

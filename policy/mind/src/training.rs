@@ -123,6 +123,11 @@ pub struct TrainArgs {
     /// weights go to `resume/` in --out for `--resume`.
     #[arg(long, default_value_t = 0.999, value_name = "DECAY")]
     pub ema_decay: f64,
+    /// Condition HiDiff on the action the policy took last, besides the gripper state and the
+    /// end-effector pose it always reads (#20's condition study; off by default, since a model
+    /// that sees past actions can learn to repeat them). `--resume` keeps the checkpoint's choice.
+    #[arg(long)]
+    pub previous_action: bool,
 }
 
 /// The exponential moving average of the co-trained weights.
@@ -207,6 +212,18 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             "--lambda-action must be positive: the policy is the point".into(),
         ));
     }
+    if !(0.0..1.0).contains(&args.ema_decay) {
+        return Err(TrainError::Input(format!(
+            "--ema-decay {}: a decay is in [0, 1) (0.999 is Diffusion Policy's; 0 keeps the raw \
+             weights)",
+            args.ema_decay
+        )));
+    }
+    if args.latent_variants == 0 {
+        return Err(TrainError::Input(
+            "--latent-variants must be at least 1 (the frame as it is)".into(),
+        ));
+    }
     let (episodes, mode, side) = load_data(&args.data, !args.keyframes_only)?;
     let mut config = MindConfig::preset(&args.config, mode).ok_or_else(|| {
         TrainError::Input(format!(
@@ -222,6 +239,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     }
     config.actions = action_space(&episodes, mode, args.rotation);
     config.video_pathway = args.ablation != Ablation::ActionOnly;
+    config.previous_action = args.previous_action;
     let weights = LossWeights {
         video: if matches!(args.ablation, Ablation::NoVideoLoss | Ablation::ActionOnly) {
             0.0
@@ -303,7 +321,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     let mut sampler = Sampler {
         episodes: &episodes,
         samples,
-        space: mind.config.actions.clone(),
+        config: mind.config.clone(),
         chunk: mind.config.dit.chunk,
         frames: mind.config.frames,
         stride,
@@ -311,7 +329,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         shift: args.shift,
         cache: HashMap::new(),
         latents: HashMap::new(),
-        latent_variants: args.latent_variants.max(1),
+        latent_variants: args.latent_variants,
         latent_shape: [0; 3],
     };
     eprintln!(

@@ -6,7 +6,7 @@
 
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::Device;
-use mind::config::{MindConfig, STATE_DIM};
+use mind::config::MindConfig;
 use mind::device::MindDevice;
 use mind::layers::{from_vec, to_vec};
 use mind::model::Mind;
@@ -102,7 +102,7 @@ fn forward_outputs(mind: &Mind) -> Vec<(&'static str, Vec<f32>)> {
     let first = mind.encode_image(&image()).unwrap();
     let latent = mind.imagine(first.clone(), &text, &mut rng);
     let tokens = mind.match_latent(&latent);
-    let condition = mind.condition(&state(), &text);
+    let condition = mind.condition(&state(), None, &text);
     let chunk = mind.config.dit.chunk * mind.config.actions.dim();
     let x: Vec<f64> = (0..chunk)
         .map(|i| ((i * 37 % 17) as f64 - 8.0) / 8.0)
@@ -165,7 +165,8 @@ fn batch(mind: &Mind, seed: u64) -> Batch {
     let latents = (0..n)
         .map(|_| uniform(&mut rng, -1.0, 1.0) as f32)
         .collect();
-    let states = (0..b * STATE_DIM)
+    let state_dim = config.condition_state_dim();
+    let states = (0..b * state_dim)
         .map(|_| uniform(&mut rng, -1.0, 1.0) as f32)
         .collect();
     let dim = config.dit.chunk * config.actions.dim();
@@ -176,7 +177,7 @@ fn batch(mind: &Mind, seed: u64) -> Batch {
         frames: None,
         latents: Some(from_vec(latents, shape, &mind.device)),
         instructions: vec!["close the box".into(), "put the rubbish in the bin".into()],
-        states: from_vec(states, [b, STATE_DIM], &mind.device),
+        states: from_vec(states, [b, state_dim], &mind.device),
         actions: from_vec(
             actions,
             [b, config.dit.chunk, config.actions.dim()],

@@ -41,7 +41,7 @@ fn chunk(mind: &Mind, seed: u64) -> Vec<Vec<f64>> {
     let text = mind.encode_instruction("close the box");
     let latent = mind.imagine(mind.encode_image(&image(128, 0)).unwrap(), &text, &mut rng);
     let z = mind.match_latent(&latent);
-    mind.plan(mind.condition(&state(), &text), z, &mut rng)
+    mind.plan(mind.condition(&state(), None, &text), z, &mut rng)
 }
 
 #[test]
@@ -67,7 +67,7 @@ fn every_preset_has_the_papers_shapes() {
         assert_eq!(clip.timestep, 998, "one step from pure noise at T' - 1");
         let z = mind.match_latent(&clip);
         assert_eq!(z.dims(), [1, config.matcher.tokens, config.dit.hidden]);
-        let actions = mind.plan(mind.condition(&state(), &text), z, &mut rng);
+        let actions = mind.plan(mind.condition(&state(), None, &text), z, &mut rng);
         assert_eq!(actions.len(), 16, "{name}: a 16-action chunk");
         assert!(actions
             .iter()
@@ -96,7 +96,7 @@ fn the_code_variants_have_their_shapes_too() {
     assert_eq!(latent.timestep, 900);
     let z = mind.match_latent(&latent);
     assert_eq!(z.dims(), [1, 4, 128], "one token per frame");
-    let actions = mind.plan(mind.condition(&state(), &text), z, &mut rng);
+    let actions = mind.plan(mind.condition(&state(), None, &text), z, &mut rng);
     assert!(
         actions.iter().all(|a| a.len() == 8),
         "joint modes predict 8 values"
@@ -126,7 +126,7 @@ fn cfg_scale_one_is_the_conditional_prediction() {
     let text = mind.encode_instruction("close the box");
     let latent = mind.imagine(mind.encode_image(&image(128, 0)).unwrap(), &text, &mut rng);
     let z = mind.match_latent(&latent);
-    let condition = mind.condition(&state(), &text);
+    let condition = mind.condition(&state(), None, &text);
     let x: Vec<f64> = (0..16 * 7).map(|i| (i as f64 * 0.37).sin()).collect();
     let conditional = mind.conditional_noise(&x, 50, &condition, &z);
     assert_eq!(mind.guided_noise(&x, 50, &condition, &z, 1.0), conditional);
@@ -317,7 +317,7 @@ fn interventions_change_what_hidiff_sees() {
         let text = mind.encode_instruction(instruction);
         let latent = mind.imagine(mind.encode_image(&image(128, 0)).unwrap(), &text, &mut rng);
         let tokens = mind.match_latent(&latent);
-        mind.plan(mind.condition(&state(), &text), tokens, &mut rng)
+        mind.plan(mind.condition(&state(), None, &text), tokens, &mut rng)
     };
     assert_ne!(raw_plan("close the box"), raw_plan("open the drawer"));
     let mut frozen = MindPolicy::new(
@@ -416,4 +416,71 @@ fn an_action_only_model_reads_no_camera_and_acts_without_one() {
     };
     let action = policy.act(&observation).expect("no camera is needed");
     assert_eq!(action.len(), ActionMode::EeDelta.dim());
+}
+
+#[test]
+fn a_model_conditioned_on_the_previous_action_reads_it_and_its_checkpoint_says_so() {
+    let mut config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
+    assert_eq!(config.condition_state_dim(), mind::config::STATE_DIM);
+    config.previous_action = true;
+    assert_eq!(
+        config.condition_state_dim(),
+        mind::config::STATE_DIM + ActionMode::EeDelta.dim() + 1,
+        "the action and a flag that there was one"
+    );
+    let mind = Mind::random_init(config, 5).unwrap();
+    let features = |previous: Option<&[f64]>| {
+        mind::model::condition_features(&mind.config, &state(), previous)
+    };
+    let none = features(None);
+    assert!(none[mind::config::STATE_DIM..].iter().all(|v| *v == 0.0));
+    let moved = [0.01, 0.0, -0.01, 0.0, 0.0, 0.02, 1.0];
+    let some = features(Some(&moved));
+    assert_eq!(some.len(), none.len());
+    assert_eq!(*some.last().unwrap(), 1.0);
+    assert_eq!(
+        some[..mind::config::STATE_DIM],
+        none[..mind::config::STATE_DIM]
+    );
+
+    // The plan depends on the previous action.
+    let text = mind.encode_instruction("close the box");
+    let tokens = mind.blank_video_tokens();
+    let plan = |previous: Option<&[f64]>| {
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        mind.plan(
+            mind.condition(&state(), previous, &text),
+            tokens.clone(),
+            &mut rng,
+        )
+    };
+    assert_ne!(plan(None), plan(Some(&moved)));
+
+    // The checkpoint keeps the choice; an episode feeds each action back in.
+    let dir = tempfile::tempdir().unwrap();
+    mind.save(dir.path()).unwrap();
+    let config_json = std::fs::read_to_string(dir.path().join("config.json")).unwrap();
+    assert!(
+        config_json.contains("\"previous_action\": true"),
+        "{config_json}"
+    );
+    let mut policy = MindPolicy::new(
+        Weights::Checkpoint(dir.path().to_path_buf()),
+        None,
+        MindDevice::Cpu,
+    )
+    .unwrap();
+    let a = episode(&mut policy, 2, 12);
+    assert_eq!(
+        episode(&mut policy, 2, 12),
+        a,
+        "still a pure function of the seed"
+    );
+
+    // Checkpoints from before the option read as without it, and write nothing new.
+    let plain = tiny(ActionMode::EeDelta);
+    let dir = tempfile::tempdir().unwrap();
+    plain.save(dir.path()).unwrap();
+    let config_json = std::fs::read_to_string(dir.path().join("config.json")).unwrap();
+    assert!(!config_json.contains("previous_action"), "{config_json}");
 }
