@@ -5,6 +5,11 @@ use rand_chacha::rand_core::Rng;
 pub use rand_chacha::rand_core::SeedableRng;
 pub use rand_chacha::ChaCha8Rng;
 
+/// A seed for a child stream (one per parallel worker, drawn in the workers' order).
+pub fn child_seed(rng: &mut ChaCha8Rng) -> u64 {
+    rng.next_u64()
+}
+
 /// A uniform draw in [0, 1).
 pub fn unit_interval(rng: &mut ChaCha8Rng) -> f64 {
     (rng.next_u64() >> 11) as f64 * (1.0 / (1u64 << 53) as f64)

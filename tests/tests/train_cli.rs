@@ -231,7 +231,12 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     ]);
 
     // Bad input names itself.
-    for (flag, value) in [("--ema-decay", "1.5"), ("--latent-variants", "0")] {
+    for (flag, value) in [
+        ("--ema-decay", "1.5"),
+        ("--latent-variants", "0"),
+        ("--micro-batches", "0"),
+        ("--micro-batches", "17"),
+    ] {
         let output = harness(&["train", "--data", d, "--out", c, flag, value]);
         assert_eq!(output.status.code(), Some(2), "{flag} {value}");
         assert!(stderr(&output).contains(flag), "{}", stderr(&output));

@@ -10,7 +10,8 @@
 //! - [`matcher`]: DiffMatcher; [`dit`]: HiDiff-Policy's DiT;
 //! - [`model`]: the whole model, checkpoints and the inference steps;
 //! - [`train`]: the co-training losses; [`training`]: the training loop (`harness train`), with
-//!   its data, augmentation and latent cache in `dataset`; [`train_plot`]: its loss curves;
+//!   its data, augmentation and latent cache in `dataset` and its micro-batches on parallel
+//!   threads in [`micro_batch`]; [`train_plot`]: its loss curves;
 //! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions.
 
 /// The ML framework MinD is written in.
@@ -23,6 +24,7 @@ pub mod device;
 pub mod dit;
 pub mod layers;
 pub mod matcher;
+pub mod micro_batch;
 pub mod model;
 pub mod policy;
 pub mod schedule;

@@ -12,11 +12,12 @@ use std::time::Instant;
 use crate::config::{MindConfig, RotationEncoding};
 use crate::dataset::{action_space, all_moments, load_data, ClipSource, Sampler};
 use crate::device::MindDevice;
+use crate::micro_batch;
 use crate::model::{Mind, MindNet};
 use crate::train::{autoencoder_losses, losses, LossValues, LossWeights};
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::optim::grad_clipping::GradientClippingConfig;
-use burn::optim::{AdamWConfig, GradientsParams};
+use burn::optim::AdamWConfig;
 use burn::tensor::Tensor;
 use clap::{Args, ValueEnum};
 use policy::ActionMode;
@@ -111,6 +112,11 @@ pub struct TrainArgs {
     /// was collected with (`collect --intermediate-every`).
     #[arg(long)]
     pub keyframes_only: bool,
+    /// Micro-batches per step, run on parallel threads with their gradients summed (burn's CPU
+    /// backend keeps most of a small model's operations on one core). A training depends on this
+    /// number, never on the machine's cores; 1 is the training before the option existed.
+    #[arg(long, default_value_t = 2, value_name = "N")]
+    pub micro_batches: usize,
     /// The random shift's reach in pixels (DrQ's +-4 at 128 px; 0: none).
     #[arg(long, default_value_t = 4, value_name = "PX")]
     pub shift: usize,
@@ -217,6 +223,12 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             "--ema-decay {}: a decay is in [0, 1) (0.999 is Diffusion Policy's; 0 keeps the raw \
              weights)",
             args.ema_decay
+        )));
+    }
+    if args.micro_batches == 0 || args.micro_batches > args.batch {
+        return Err(TrainError::Input(format!(
+            "--micro-batches {}: between 1 and --batch ({})",
+            args.micro_batches, args.batch
         )));
     }
     if args.latent_variants == 0 {
@@ -370,8 +382,16 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             let began = Instant::now();
             let mut rng = step_rng(1, state.autoencoder_step);
             let frames = sampler.frames(images, 64, &mut rng, &device)?;
-            let (loss, values) = autoencoder_losses(&mind, frames, &weights, &mut rng);
-            let grads = GradientsParams::from_grads(loss.backward(), &mind.net);
+            let (grads, values) = micro_batch::gradients(
+                &mind,
+                images,
+                args.micro_batches,
+                &mut rng,
+                |mind, range, rng| {
+                    let part = frames.clone().narrow(0, range.start, range.len());
+                    autoencoder_losses(mind, part, &weights, rng)
+                },
+            );
             let warm = (state.autoencoder_step + 1) as f64 / args.warmup.max(1) as f64;
             let lr = args.lr * warm.min(1.0);
             mind.net = optimizer.step(lr, mind.net.clone(), grads);
@@ -429,7 +449,13 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             (true, false) => Some(ClipSource::Frames),
         };
         let batch = sampler.batch(args.batch, source, &mut rng, &device)?;
-        let (loss, values): (_, LossValues) = losses(&mind, &batch, &weights, &mut rng);
+        let (grads, values) = micro_batch::gradients(
+            &mind,
+            args.batch,
+            args.micro_batches,
+            &mut rng,
+            |mind, range, rng| losses(mind, &batch.slice(range), &weights, rng),
+        );
         if !values.total.is_finite() {
             return Err(TrainError::Negative(format!(
                 "the loss became {} at step {}; try a lower --lr (the last checkpoint is in {})",
@@ -438,7 +464,6 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 args.out.display()
             )));
         }
-        let grads = GradientsParams::from_grads(loss.backward(), &mind.net);
         let lr = learning_rate(&args, state.step);
         mind.net = optimizer.step(lr, mind.net.clone(), grads);
         if let Some(ema) = ema.as_mut() {
