@@ -17,7 +17,18 @@ fn log_all(dir: &Path) -> Vec<Vec<f64>> {
         .unwrap()
         .lines()
         .skip(1)
-        .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+        // An empty field: a term that step did not compute.
+        .map(|l| {
+            l.split(',')
+                .map(|v| {
+                    if v.is_empty() {
+                        f64::NAN
+                    } else {
+                        v.parse().unwrap()
+                    }
+                })
+                .collect()
+        })
         .collect()
 }
 
@@ -207,7 +218,15 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         "--latent-variants",
         "1",
         "--previous-action",
+        "--video-every",
+        "2",
     ]);
+    // The video loss on steps 1 and 3 only; the others train the action pathway alone.
+    let skipped: Vec<bool> = log(&previous).iter().map(|r| r[3].is_nan()).collect();
+    assert_eq!(skipped, [false, true, false]);
+    assert!(log(&previous)
+        .iter()
+        .all(|r| r[4] > 0.0 && r[5] >= 0.0 && r[2] > 0.0));
     let config: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(previous.join("config.json")).unwrap())
             .unwrap();
@@ -236,6 +255,7 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         ("--latent-variants", "0"),
         ("--micro-batches", "0"),
         ("--micro-batches", "17"),
+        ("--video-every", "0"),
     ] {
         let output = harness(&["train", "--data", d, "--out", c, flag, value]);
         assert_eq!(output.status.code(), Some(2), "{flag} {value}");

@@ -14,6 +14,7 @@ use burn::module::Module;
 use burn::tensor::{Device, Tensor};
 use policy::demos::{read_intermediate, read_manifest, read_steps, DemoStep, IntermediateFrame};
 use policy::ActionMode;
+use rayon::prelude::*;
 use robots::random::{index, uniform, ChaCha8Rng, SeedableRng};
 
 use crate::config::{ActionSpace, MindConfig, RotationEncoding};
@@ -334,24 +335,38 @@ impl Sampler<'_> {
         let keys: Vec<(Moment, usize)> = (0..self.latent_variants.max(1))
             .flat_map(|v| all.iter().map(move |m| (*m, v)))
             .collect();
-        for group in keys.chunks(32) {
-            let mut pixels = Vec::with_capacity(group.len() * 3 * side * side);
-            for &(moment, variant) in group {
-                let rgb = self.frame(moment)?;
-                pixels.extend(
-                    variant_augmentation(seed, moment.episode, variant, self.shift)
-                        .apply(&rgb, side),
-                );
+        for wave in keys.chunks(ENCODE_GROUP * ENCODE_WAVE) {
+            // Frames are read and augmented here (the frame cache is not shared across threads),
+            // a wave at a time so that a large dataset's pixels are never all in memory at once.
+            let mut groups = Vec::new();
+            for group in wave.chunks(ENCODE_GROUP) {
+                let mut pixels = Vec::with_capacity(group.len() * 3 * side * side);
+                for &(moment, variant) in group {
+                    let rgb = self.frame(moment)?;
+                    pixels.extend(
+                        variant_augmentation(seed, moment.episode, variant, self.shift)
+                            .apply(&rgb, side),
+                    );
+                }
+                groups.push((group, pixels));
             }
-            let images = from_vec(pixels, [group.len(), 3, side, side], &plain);
-            let latents = autoencoder.encode(images);
-            let [_, c, h, w] = latents.dims();
-            self.latent_shape = [c, h, w];
-            let size = c * h * w;
-            let values = crate::layers::to_vec(latents);
-            for (i, key) in group.iter().enumerate() {
-                self.latents
-                    .insert(*key, values[i * size..(i + 1) * size].to_vec());
+            // Groups are encoded as tasks on rayon's pool, flex's own: a single group's
+            // convolutions alone leave part of the cores idle.
+            let encoded: Vec<([usize; 4], Vec<f32>)> = groups
+                .into_par_iter()
+                .map(|(group, pixels)| {
+                    let images = from_vec(pixels, [group.len(), 3, side, side], &plain);
+                    let latents = autoencoder.encode(images);
+                    (latents.dims(), crate::layers::to_vec(latents))
+                })
+                .collect();
+            for (group, ([_, c, h, w], values)) in wave.chunks(ENCODE_GROUP).zip(encoded) {
+                self.latent_shape = [c, h, w];
+                let size = c * h * w;
+                for (i, key) in group.iter().enumerate() {
+                    self.latents
+                        .insert(*key, values[i * size..(i + 1) * size].to_vec());
+                }
             }
         }
         Ok(())
@@ -445,6 +460,12 @@ impl Sampler<'_> {
         })
     }
 }
+
+/// Frames per call of the encoder when the latent cache is filled, and groups encoded at once
+/// (measured on 2 cores, 956 frames: one group of 32 at a time 55-64 s; four of 16 30 s, two of
+/// 32 31 s). Constants, not the core count, so that the cache is the same on every machine.
+const ENCODE_GROUP: usize = 16;
+const ENCODE_WAVE: usize = 4;
 
 /// Variant `variant` of `episode`'s frames in the latent cache (0: unaugmented).
 fn variant_augmentation(seed: u64, episode: usize, variant: usize, shift: usize) -> Augmentation {

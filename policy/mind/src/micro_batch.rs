@@ -8,8 +8,9 @@
 //! Each micro-batch runs on a copy of the parameters made fresh autodiff leaves (same ids, same
 //! values, shared storage): burn's autodiff merges graphs that share a node and locks a graph for
 //! its backward pass, so shared leaves would put both threads on one lock. The gradients then meet
-//! by parameter id. The micro-batches are tasks on rayon's pool, the one flex computes on. The split is a training option (`--micro-batches`), not the machine's core
-//! count, so a training is the same on every machine; only its speed differs.
+//! by parameter id. The micro-batches are tasks on rayon's pool, the one flex computes on. The
+//! split is a training option (`--micro-batches`), not the machine's core count, so a training is
+//! the same on every machine; only its speed differs.
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::optim::GradientsParams;
@@ -165,7 +166,6 @@ mod tests {
     use burn::optim::GradientsParams;
     use burn::tensor::Tensor;
     use policy::ActionMode;
-    use rayon::prelude::*;
     use robots::random::{ChaCha8Rng, SeedableRng};
 
     #[test]
@@ -177,7 +177,19 @@ mod tests {
         assert_eq!(ranges(0, 2), vec![0..0]);
     }
 
-    /// Every parameter's gradient in both sets, side by side.
+    /// How many parameters have a gradient in both sets, and the largest difference between them
+    /// relative to each gradient's largest value.
+    fn compare(mind: &Mind, a: &GradientsParams, b: &GradientsParams) -> (usize, f32) {
+        let mut compare = Compare {
+            a,
+            b,
+            compared: 0,
+            worst: 0.0,
+        };
+        mind.net.visit(&mut compare);
+        (compare.compared, compare.worst)
+    }
+
     struct Compare<'a> {
         a: &'a GradientsParams,
         b: &'a GradientsParams,
@@ -229,18 +241,11 @@ mod tests {
         let (whole, whole_values) = gradients(&mind, texts.len(), 1, &mut rng, loss);
         for parts in [2, 3, 5] {
             let (split, values) = gradients(&mind, texts.len(), parts, &mut rng, loss);
-            let mut compare = Compare {
-                a: &whole,
-                b: &split,
-                compared: 0,
-                worst: 0.0,
-            };
-            mind.net.visit(&mut compare);
-            assert!(compare.compared > 10, "{} gradients", compare.compared);
+            let (compared, worst) = compare(&mind, &whole, &split);
+            assert!(compared > 10, "{compared} gradients");
             assert!(
-                compare.worst < 1e-4,
-                "{parts} parts: worst relative difference {}",
-                compare.worst
+                worst < 1e-4,
+                "{parts} parts: worst relative difference {worst}"
             );
             let difference = (values.total - whole_values.total).abs();
             assert!(difference < 1e-5 * whole_values.total.abs().max(1.0));
@@ -251,13 +256,10 @@ mod tests {
             again(&mut ChaCha8Rng::seed_from_u64(1)),
             again(&mut ChaCha8Rng::seed_from_u64(1)),
         );
-        let mut compare = Compare {
-            a: &a,
-            b: &b,
-            compared: 0,
-            worst: 0.0,
-        };
-        mind.net.visit(&mut compare);
-        assert_eq!(compare.worst, 0.0, "two runs of one split differ");
+        assert_eq!(
+            compare(&mind, &a, &b).1,
+            0.0,
+            "two runs of one split differ"
+        );
     }
 }

@@ -65,7 +65,7 @@ impl Default for LossWeights {
     }
 }
 
-/// The terms' values (unweighted) and the weighted total.
+/// The terms' values (unweighted) and the weighted total; a term not computed is NaN.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
 pub struct LossValues {
     pub total: f64,
@@ -168,19 +168,26 @@ pub fn losses(
         } else {
             noisy
         };
-        let input = Tensor::cat(vec![x_t.clone(), observed.repeat_dim(2, frames)], 1);
-        let timesteps: Vec<f32> = steps.iter().map(|&t| t as f32).collect();
-        let v_pred = net.unet.forward(input, &timesteps, text.tokens.clone());
-        let v_target = noise * a - v0.clone() * s;
-        let future = |x: Tensor<5>| {
-            let start = if frames > 1 { 1 } else { 0 };
-            x.slice([0..b, 0..c, start..frames, 0..h, 0..w])
-        };
-        add(
-            mse(future(v_pred), future(v_target)),
-            weights.video,
-            &mut values.video,
-        );
+        if weights.video != 0.0 {
+            let input = Tensor::cat(vec![x_t.clone(), observed.repeat_dim(2, frames)], 1);
+            let timesteps: Vec<f32> = steps.iter().map(|&t| t as f32).collect();
+            let v_pred = net.unet.forward(input, &timesteps, text.tokens.clone());
+            let v_target = noise * a - v0.clone() * s;
+            let future = |x: Tensor<5>| {
+                let start = if frames > 1 { 1 } else { 0 };
+                x.slice([0..b, 0..c, start..frames, 0..h, 0..w])
+            };
+            add(
+                mse(future(v_pred), future(v_target)),
+                weights.video,
+                &mut values.video,
+            );
+        } else {
+            // LoDiff's UNet is the costliest network and nothing else reads its output here:
+            // without the video loss it is not run (its term is not measured: NaN). The noise
+            // above is still drawn, so the other terms see the same randomness either way.
+            values.video = f64::NAN;
+        }
 
         // DiffMatcher on the noisy clip, aligned to its clean clip (diffusion forcing).
         let z_t = net.matcher.forward(x_t, &steps);
@@ -296,4 +303,63 @@ pub fn autoencoder_losses(
         ..values
     };
     (total, values)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{losses, Batch, LossWeights};
+    use crate::config::MindConfig;
+    use crate::device::MindDevice;
+    use crate::model::Mind;
+    use burn::module::{Module, ModuleVisitor, Param};
+    use burn::optim::GradientsParams;
+    use burn::tensor::Tensor;
+    use policy::ActionMode;
+    use robots::random::{ChaCha8Rng, SeedableRng};
+
+    /// Counts the parameters of a module that have a gradient.
+    struct WithGradient<'a>(&'a GradientsParams, usize);
+
+    impl ModuleVisitor for WithGradient<'_> {
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            self.1 += usize::from(self.0.get::<D>(param.id).is_some());
+        }
+    }
+
+    #[test]
+    fn without_the_video_loss_the_unet_is_left_out_and_the_other_terms_are_unchanged() {
+        let config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
+        let device = MindDevice::Cpu.open().unwrap().autodiff();
+        let mind = Mind::random_init_on(config, 3, device).unwrap();
+        let c = &mind.config;
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let side = c.image_size / 8;
+        let batch = Batch {
+            frames: None,
+            latents: Some(mind.gaussian(
+                [2, c.autoencoder.latent_channels, c.frames, side, side],
+                &mut rng,
+            )),
+            instructions: vec!["close the box".into(), "unplug the charger".into()],
+            states: mind.gaussian([2, c.condition_state_dim()], &mut rng),
+            actions: mind.gaussian([2, c.dit.chunk, c.actions.dim()], &mut rng),
+        };
+        let run = |weights: &LossWeights| {
+            let (total, values) = losses(&mind, &batch, weights, &mut ChaCha8Rng::seed_from_u64(7));
+            let grads = GradientsParams::from_grads(total.backward(), &mind.net);
+            let mut unet = WithGradient(&grads, 0);
+            mind.net.unet.visit(&mut unet);
+            (values, unet.1)
+        };
+        let full = LossWeights::default();
+        let (with_video, unet_with) = run(&full);
+        let (without, unet_without) = run(&LossWeights { video: 0.0, ..full });
+        assert!(with_video.video > 0.0 && unet_with > 0);
+        assert!(without.video.is_nan(), "not computed: {}", without.video);
+        assert_eq!(unet_without, 0, "the UNet had gradients without its loss");
+        assert_eq!(without.action, with_video.action);
+        assert_eq!(without.align, with_video.align);
+        let rest = with_video.action + full.align * with_video.align;
+        assert!((without.total - rest).abs() < 1e-5 * rest.max(1.0));
+    }
 }

@@ -20,7 +20,15 @@ pub fn plot(log: &Path, out: &Path) -> std::io::Result<()> {
     let rows: Vec<Vec<f64>> = text
         .lines()
         .skip(1)
-        .filter_map(|l| l.split(',').map(|v| v.parse::<f64>().ok()).collect())
+        // An empty field is a term that step did not compute.
+        .filter_map(|l| {
+            l.split(',')
+                .map(|v| match v {
+                    "" => Some(f64::NAN),
+                    v => v.parse::<f64>().ok(),
+                })
+                .collect()
+        })
         .collect();
     let mut rgb = vec![255u8; WIDTH * HEIGHT * 3];
     let put = |x: usize, y: usize, c: [u8; 3], rgb: &mut Vec<u8>| {

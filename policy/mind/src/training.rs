@@ -129,6 +129,12 @@ pub struct TrainArgs {
     /// weights go to `resume/` in --out for `--resume`.
     #[arg(long, default_value_t = 0.999, value_name = "DECAY")]
     pub ema_decay: f64,
+    /// LoDiff's video loss on every K-th co-training step only (1: every step, the paper's
+    /// co-training). Its 3-D UNet is most of a step's cost and the action pathway does not read
+    /// its output in training, so a larger K gives the action pathway and DiffMatcher more
+    /// steps for the same compute; the log leaves the video column empty on the other steps.
+    #[arg(long, default_value_t = 1, value_name = "K")]
+    pub video_every: usize,
     /// Condition HiDiff on the action the policy took last, besides the gripper state and the
     /// end-effector pose it always reads (#20's condition study; off by default, since a model
     /// that sees past actions can learn to repeat them). `--resume` keeps the checkpoint's choice.
@@ -230,6 +236,11 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             "--micro-batches {}: between 1 and --batch ({})",
             args.micro_batches, args.batch
         )));
+    }
+    if args.video_every == 0 {
+        return Err(TrainError::Input(
+            "--video-every must be at least 1 (1: the video loss on every step)".into(),
+        ));
     }
     if args.latent_variants == 0 {
         return Err(TrainError::Input(
@@ -361,10 +372,20 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         .open(&log_path)
         .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))?;
     let mut write_log = |step: usize, lr: f64, v: &LossValues, rate: f64, stage: u8| {
+        // A term not computed on this step is an empty field, not a number.
+        let term = |x: f64| match x.is_nan() {
+            true => String::new(),
+            false => format!("{x:.6}"),
+        };
         writeln!(
             log,
-            "{step},{lr:.3e},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{rate:.2},{stage}",
-            v.total, v.video, v.action, v.align, v.reconstruction, v.kl
+            "{step},{lr:.3e},{},{},{},{},{},{},{rate:.2},{stage}",
+            term(v.total),
+            term(v.video),
+            term(v.action),
+            term(v.align),
+            term(v.reconstruction),
+            term(v.kl)
         )
         .and_then(|_| log.flush())
         .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))
@@ -440,6 +461,9 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         decay: args.ema_decay,
         net,
     });
+    // (co-training steps with the video loss, their seconds): its share of this run's compute.
+    let mut video_time = (0usize, 0.0f64);
+    let (run_start, run_seconds) = (state.step, state.seconds);
     while state.step < args.steps {
         let began = Instant::now();
         let mut rng = step_rng(2, state.step);
@@ -449,12 +473,17 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             (true, false) => Some(ClipSource::Frames),
         };
         let batch = sampler.batch(args.batch, source, &mut rng, &device)?;
+        let video_step = state.step % args.video_every == 0;
+        let step_weights = LossWeights {
+            video: if video_step { weights.video } else { 0.0 },
+            ..weights
+        };
         let (grads, values) = micro_batch::gradients(
             &mind,
             args.batch,
             args.micro_batches,
             &mut rng,
-            |mind, range, rng| losses(mind, &batch.slice(range), &weights, rng),
+            |mind, range, rng| losses(mind, &batch.slice(range), &step_weights, rng),
         );
         if !values.total.is_finite() {
             return Err(TrainError::Negative(format!(
@@ -470,6 +499,10 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             ema.update(&mind.net, state.step);
         }
         let seconds = began.elapsed().as_secs_f64();
+        if step_weights.video != 0.0 {
+            video_time.0 += 1;
+            video_time.1 += seconds;
+        }
         state.step += 1;
         state.seconds += seconds;
         state.samples += args.batch;
@@ -490,6 +523,18 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 &args.out,
             )?;
         }
+    }
+    let run_steps = state.step - run_start;
+    if weights.video != 0.0 && run_steps > 0 {
+        let seconds = state.seconds - run_seconds;
+        println!(
+            "co-training with the video loss: {} of {run_steps} steps, {:.1} of {:.1} s ({:.0}% of \
+             this run's co-training time)",
+            video_time.0,
+            video_time.1,
+            seconds,
+            100.0 * video_time.1 / seconds.max(1e-9)
+        );
     }
     println!(
         "trained {} autoencoder steps and {} co-training steps ({} samples) in {:.1} s: {:.2} \
