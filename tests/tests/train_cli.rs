@@ -32,6 +32,20 @@ fn log_all(dir: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+fn copy_dir(from: &Path, to: &Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let path = entry.unwrap().path();
+        let target = to.join(path.file_name().unwrap());
+        match path.is_dir() {
+            true => copy_dir(&path, &target),
+            false => {
+                std::fs::copy(&path, &target).unwrap();
+            }
+        }
+    }
+}
+
 fn mean(rows: &[Vec<f64>], column: usize) -> f64 {
     rows.iter().map(|r| r[column]).sum::<f64>() / rows.len() as f64
 }
@@ -105,7 +119,20 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         "--autoencoder-steps",
         "6",
     ];
-    let output = harness(&[&train[..], &["--steps", "24", "--checkpoint-every", "12"]].concat());
+    let output = harness(
+        &[
+            &train[..],
+            &[
+                "--steps",
+                "24",
+                "--checkpoint-every",
+                "12",
+                "--keep-every",
+                "8",
+            ],
+        ]
+        .concat(),
+    );
     assert!(output.status.success(), "{}", stderr(&output));
     let out = String::from_utf8_lossy(&output.stdout);
     assert!(out.contains("samples/s"), "{out}");
@@ -155,10 +182,56 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     let info = png.read_info().unwrap();
     assert_eq!((info.info().width, info.info().height), (720, 400));
 
-    run_ok(&[&train[..], &["--steps", "28", "--resume"]].concat());
+    // --keep-every 8: the evaluation checkpoints of steps 8, 16 and 24 (the last one's is the
+    // checkpoint itself).
+    let kept: Vec<String> = std::fs::read_dir(ckpt.join("steps"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect::<std::collections::BTreeSet<_>>()
+        .into_iter()
+        .collect();
+    assert_eq!(kept, ["000008", "000016", "000024"]);
+    assert_eq!(
+        std::fs::read(ckpt.join("steps/000024/model.safetensors")).unwrap(),
+        std::fs::read(ckpt.join("model.safetensors")).unwrap()
+    );
+    assert_ne!(
+        std::fs::read(ckpt.join("steps/000008/model.safetensors")).unwrap(),
+        std::fs::read(ckpt.join("model.safetensors")).unwrap()
+    );
+    assert!(said.contains("frame variants encoded"), "{said}");
+    assert!(ckpt.join("resume/latents.bin").is_file());
+
+    // --resume reads the latents instead of encoding again, and trains exactly as if it had
+    // encoded them: a copy resumed without the file logs the same losses.
+    let encoding = tmp.path().join("ckpt-encoding");
+    copy_dir(&ckpt, &encoding);
+    std::fs::remove_file(encoding.join("resume/latents.bin")).unwrap();
+    let output = harness(&[&train[..], &["--steps", "28", "--resume"]].concat());
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("frame variants read"),
+        "{}",
+        stderr(&output)
+    );
     let resumed = log(&ckpt);
     assert_eq!(resumed.len(), 28);
     assert_eq!(resumed[24][0], 25.0, "resumed at step 25");
+    let mut again = train.to_vec();
+    again[4] = encoding.to_str().unwrap();
+    let output = harness(&[&again[..], &["--steps", "28", "--resume"]].concat());
+    assert!(
+        stderr(&output).contains("frame variants encoded"),
+        "{}",
+        stderr(&output)
+    );
+    // Columns 1..8: lr and the loss terms (not the samples/s).
+    let losses = |rows: &[Vec<f64>]| -> Vec<Vec<u64>> {
+        rows.iter()
+            .map(|r| r[1..8].iter().map(|v| v.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(losses(&log(&encoding)[24..]), losses(&resumed[24..]));
 
     // The trained checkpoint drives episodes; results carry its hash.
     let run = tmp.path().join("run");

@@ -246,7 +246,7 @@ pub(crate) struct Sampler<'a> {
 }
 
 impl Sampler<'_> {
-    fn frame_path(&self, moment: Moment) -> PathBuf {
+    pub(crate) fn frame_path(&self, moment: Moment) -> PathBuf {
         let episode = &self.episodes[moment.episode];
         match moment.intermediate {
             Some(i) => episode.dir.join(episode.moments[i].1.frame_path("front")),
@@ -332,9 +332,7 @@ impl Sampler<'_> {
         // Inference only: off the autodiff graph.
         let autoencoder = mind.net.autoencoder.valid();
         let plain = mind.device.clone().without_autodiff();
-        let keys: Vec<(Moment, usize)> = (0..self.latent_variants.max(1))
-            .flat_map(|v| all.iter().map(move |m| (*m, v)))
-            .collect();
+        let keys = crate::latent_cache::cache_keys(&all, self.latent_variants);
         for wave in keys.chunks(ENCODE_GROUP * ENCODE_WAVE) {
             // Frames are read and augmented here (the frame cache is not shared across threads),
             // a wave at a time so that a large dataset's pixels are never all in memory at once.

@@ -10,7 +10,8 @@
 //! - [`matcher`]: DiffMatcher; [`dit`]: HiDiff-Policy's DiT;
 //! - [`model`]: the whole model, checkpoints and the inference steps;
 //! - [`train`]: the co-training losses; [`training`]: the training loop (`harness train`), with
-//!   its data, augmentation and latent cache in `dataset` and its micro-batches on parallel
+//!   its data, augmentation and latent cache in `dataset` (kept for `--resume` by
+//!   `latent_cache`) and its micro-batches on parallel
 //!   threads in [`micro_batch`]; [`train_plot`]: its loss curves;
 //! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions.
 
@@ -22,6 +23,7 @@ pub mod config;
 mod dataset;
 pub mod device;
 pub mod dit;
+mod latent_cache;
 pub mod layers;
 pub mod matcher;
 pub mod micro_batch;

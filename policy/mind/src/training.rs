@@ -140,6 +140,11 @@ pub struct TrainArgs {
     /// that sees past actions can learn to repeat them). `--resume` keeps the checkpoint's choice.
     #[arg(long)]
     pub previous_action: bool,
+    /// Also keep the checkpoint of every N-th co-training step (its evaluation weights and config)
+    /// in `steps/<step>/` under --out, for learning curves (`--checkpoint --out/steps/002000`);
+    /// 0: keep only the latest.
+    #[arg(long, default_value_t = 0, value_name = "N")]
+    pub keep_every: usize,
 }
 
 /// The exponential moving average of the co-trained weights.
@@ -297,7 +302,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
         // Trainings from before the weight average kept their raw weights in --out itself.
         let raw = match args.out.join(RESUME_DIR) {
-            dir if dir.is_dir() => dir,
+            dir if dir.join(crate::model::WEIGHTS_FILE).is_file() => dir,
             _ => args.out.clone(),
         };
         let mind = Mind::load_on(&raw, device.clone())
@@ -441,9 +446,21 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             }
         }
         let began = Instant::now();
-        sampler.cache_latents(&mind, args.seed)?;
+        let cache_path = args.out.join(RESUME_DIR).join(LATENTS_FILE);
+        let key = sampler.latent_key(&mind, args.seed)?;
+        let verb = match sampler.load_latents(&cache_path, &key) {
+            true => "read",
+            false => {
+                sampler.cache_latents(&mind, args.seed)?;
+                std::fs::create_dir_all(args.out.join(RESUME_DIR)).map_err(|e| {
+                    TrainError::Input(format!("{}: {e}", args.out.join(RESUME_DIR).display()))
+                })?;
+                sampler.save_latents(&cache_path, &key)?;
+                "encoded"
+            }
+        };
         eprintln!(
-            "autoencoder frozen: {} frame variants encoded in {:.1} s",
+            "autoencoder frozen: {} frame variants {verb} in {:.1} s",
             sampler.latents.len(),
             began.elapsed().as_secs_f64()
         );
@@ -514,7 +531,8 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 values.reconstruction, args.batch as f64 / seconds
             );
         }
-        if state.step % args.checkpoint_every == 0 || state.step == args.steps {
+        let keep = args.keep_every > 0 && state.step % args.keep_every == 0;
+        if state.step % args.checkpoint_every == 0 || state.step == args.steps || keep {
             save(
                 &mut mind,
                 ema.as_ref().map(|e| &e.net),
@@ -522,6 +540,9 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 &state,
                 &args.out,
             )?;
+        }
+        if keep {
+            keep_checkpoint(&args.out, state.step)?;
         }
     }
     let run_steps = state.step - run_start;
@@ -549,8 +570,24 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     Ok(())
 }
 
+/// Copies the checkpoint just saved in `out` (what `--checkpoint` reads) to `out/steps/<step>`.
+fn keep_checkpoint(out: &Path, step: usize) -> Result<(), TrainError> {
+    let dir = out.join(KEPT_DIR).join(format!("{step:06}"));
+    let error = |e: std::io::Error| TrainError::Input(format!("{}: {e}", dir.display()));
+    std::fs::create_dir_all(&dir).map_err(error)?;
+    for name in [crate::model::CONFIG_FILE, crate::model::WEIGHTS_FILE] {
+        std::fs::copy(out.join(name), dir.join(name)).map_err(error)?;
+    }
+    Ok(())
+}
+
+/// The checkpoints `--keep-every` keeps, under --out.
+const KEPT_DIR: &str = "steps";
+
 /// The raw weights, for `--resume`, under --out.
 const RESUME_DIR: &str = "resume";
+/// The frozen autoencoder's latents of every frame variant, under `RESUME_DIR`.
+const LATENTS_FILE: &str = "latents.bin";
 
 /// The checkpoint in `out` (the weight average where there is one, else the raw weights), the raw
 /// weights in `out/resume`, the optimizer, the training state and the loss plot.

@@ -20,13 +20,20 @@ use robots::random::{uniform, ChaCha8Rng, SeedableRng};
 const TOLERANCE: f64 = 1e-3;
 
 fn wgpu() -> Option<Device> {
-    // Fewer candidate kernels timed by burn's autotuner: on a software rasteriser each costs
-    // seconds, and the test is about agreement, not speed.
+    // Burn's autotuner times every candidate kernel of each new shape, 3 to 10 times; on a
+    // software rasteriser that is most of the test's time. The test is about agreement, not
+    // speed: the fewest candidates (unless CUBECL_AUTOTUNE_LEVEL says otherwise), each timed once.
     static SETTINGS: std::sync::Once = std::sync::Once::new();
     SETTINGS.call_once(|| {
+        use cubecl::config::autotune::AutotuneLevel;
+        use cubecl::config::{CubeClRuntimeConfig, RuntimeConfig};
+        let mut config = CubeClRuntimeConfig::from_current_dir().override_from_env();
         if std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none() {
-            std::env::set_var("CUBECL_AUTOTUNE_LEVEL", "minimal");
+            config.autotune.level = AutotuneLevel::Minimal;
         }
+        config.autotune.bench.min_samples = 1;
+        config.autotune.bench.max_samples = 1;
+        CubeClRuntimeConfig::try_set(config);
     });
     match MindDevice::Wgpu.open() {
         Ok(device) => Some(device),
