@@ -92,12 +92,7 @@ where
     let mut values = LossValues::default();
     let mut parts = Vec::with_capacity(results.len());
     for (grads, part, share) in results {
-        values.total += part.total * share;
-        values.video += part.video * share;
-        values.action += part.action * share;
-        values.align += part.align * share;
-        values.reconstruction += part.reconstruction * share;
-        values.kl += part.kl * share;
+        values = values.add_scaled(&part, share);
         parts.push(grads);
     }
     let mut sum = Sum {

@@ -76,6 +76,20 @@ pub struct LossValues {
     pub kl: f64,
 }
 
+impl LossValues {
+    /// `self + other * share`, term by term (a NaN term, one not computed, stays NaN).
+    pub fn add_scaled(self, other: &LossValues, share: f64) -> LossValues {
+        LossValues {
+            total: self.total + other.total * share,
+            video: self.video + other.video * share,
+            action: self.action + other.action * share,
+            align: self.align + other.align * share,
+            reconstruction: self.reconstruction + other.reconstruction * share,
+            kl: self.kl + other.kl * share,
+        }
+    }
+}
+
 fn mse<const D: usize>(a: Tensor<D>, b: Tensor<D>) -> Tensor<1> {
     (a - b).powi_scalar(2).mean()
 }

@@ -525,10 +525,21 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         state.samples += args.batch;
         write_log(state.step, lr, &values, args.batch as f64 / seconds, 2)?;
         if state.step % 50 == 0 || state.step == 1 {
+            // A term this step did not compute (NaN) reads as "-".
+            let term = |x: f64| match x.is_nan() {
+                true => "-".to_string(),
+                false => format!("{x:.4}"),
+            };
             eprintln!(
-                "step {}/{}: loss {:.4} (video {:.4}, action {:.4}, align {:.4}, rec {:.4}), {:.1} samples/s",
-                state.step, args.steps, values.total, values.video, values.action, values.align,
-                values.reconstruction, args.batch as f64 / seconds
+                "step {}/{}: loss {:.4} (video {}, action {}, align {}, rec {}), {:.1} samples/s",
+                state.step,
+                args.steps,
+                values.total,
+                term(values.video),
+                term(values.action),
+                term(values.align),
+                term(values.reconstruction),
+                args.batch as f64 / seconds
             );
         }
         let keep = args.keep_every > 0 && state.step % args.keep_every == 0;
