@@ -232,6 +232,17 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
             .collect()
     };
     assert_eq!(losses(&log(&encoding)[24..]), losses(&resumed[24..]));
+    // A resumed run continues the same training: another --lr is refused, naming both values.
+    let mut other_lr = train.to_vec();
+    other_lr[8] = "5e-4";
+    let output = harness(&[&other_lr[..], &["--steps", "30", "--resume"]].concat());
+    assert_eq!(output.status.code(), Some(2), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("--lr 0.001 (now 0.0005)"),
+        "{}",
+        stderr(&output)
+    );
+    assert_eq!(log(&ckpt).len(), 28, "nothing trained");
 
     // The trained checkpoint drives episodes; results carry its hash.
     let run = tmp.path().join("run");

@@ -11,7 +11,7 @@
 //! - [`model`]: the whole model, checkpoints and the inference steps;
 //! - [`train`]: the co-training losses; [`training`]: the training loop (`harness train`), with
 //!   its data, augmentation and latent cache in `dataset` (kept for `--resume` by
-//!   `latent_cache`) and its micro-batches on parallel
+//!   `latent_cache`; what a resumed run must keep in `recipe`) and its micro-batches on parallel
 //!   threads in [`micro_batch`]; [`train_plot`]: its loss curves;
 //! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions.
 
@@ -29,6 +29,7 @@ pub mod matcher;
 pub mod micro_batch;
 pub mod model;
 pub mod policy;
+mod recipe;
 pub mod schedule;
 pub mod text;
 pub mod train;

@@ -14,6 +14,7 @@ use crate::dataset::{action_space, all_moments, load_data, ClipSource, Sampler};
 use crate::device::MindDevice;
 use crate::micro_batch;
 use crate::model::{Mind, MindNet};
+use crate::recipe::{check_resume, recipe, Recipe};
 use crate::train::{autoencoder_losses, losses, LossValues, LossWeights};
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
 use burn::optim::grad_clipping::GradientClippingConfig;
@@ -203,6 +204,9 @@ struct TrainState {
     step: usize,
     seconds: f64,
     samples: usize,
+    /// The options the training was started with (none in states from before they were kept).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    recipe: Option<Recipe>,
 }
 
 /// Peak lr after a linear warmup, then cosine decay to a tenth.
@@ -298,8 +302,17 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     let (mut mind, mut state) = if args.resume {
         let text = std::fs::read_to_string(&state_path)
             .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
-        let state: TrainState = serde_json::from_str(&text)
+        let mut state: TrainState = serde_json::from_str(&text)
             .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
+        match &state.recipe {
+            Some(recorded) => check_resume(recorded, &recipe(&args))?,
+            None => eprintln!(
+                "warning: {} does not record the options this training was started with; \
+                 continuing with the ones given",
+                state_path.display()
+            ),
+        }
+        state.recipe = Some(recipe(&args));
         // Trainings from before the weight average kept their raw weights in --out itself.
         let raw = match args.out.join(RESUME_DIR) {
             dir if dir.join(crate::model::WEIGHTS_FILE).is_file() => dir,
@@ -336,6 +349,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 step: 0,
                 seconds: 0.0,
                 samples: 0,
+                recipe: Some(recipe(&args)),
             },
         )
     };
