@@ -9,7 +9,8 @@
 # collection skips a finished dataset, and each training resumes from its last checkpoint (every
 # 250 steps), reading its latent cache instead of encoding again. ROOT must not be inside the
 # repository: the resumable state is large (latents, optimizer, raw weights) and is not shipped.
-# To share the machine with other work: `chrt --idle 0 scripts/train_long.sh ROOT`.
+# It keeps both cores busy. Run nothing timed beside it: on these 2-core machines even
+# `chrt --idle 0` left it about half the CPU next to a cargo build.
 set -euo pipefail
 root=${1:?usage: scripts/train_long.sh ROOT [harness binary]}
 harness=${2:-target/release/harness}
