@@ -265,7 +265,8 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     let csv = std::fs::read_to_string(run.join("episodes.csv")).unwrap();
     assert!(csv.contains(",mind,"), "{csv}");
 
-    // The action-only ablation trains HiDiff alone.
+    // The action-only ablation (Table 3 row A) trains DiffMatcher and HiDiff on the frozen
+    // autoencoder's latent of the current frame: no video or alignment term is computed.
     let ablation = tmp.path().join("action-only");
     run_ok(&[
         "train",
@@ -277,12 +278,61 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         "3",
         "--batch",
         "2",
+        "--autoencoder-steps",
+        "2",
+        "--latent-variants",
+        "1",
         "--ablation",
         "action-only",
     ]);
+    assert_eq!(log_all(&ablation).iter().filter(|r| r[9] == 1.0).count(), 2);
     assert!(log(&ablation)
         .iter()
-        .all(|r| r[3] == 0.0 && r[5] == 0.0 && r[4] > 0.0));
+        .all(|r| r[3].is_nan() && r[5].is_nan() && r[4] > 0.0));
+    let config: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(ablation.join("config.json")).unwrap())
+            .unwrap();
+    assert_eq!(config["config"]["video_pathway"], false);
+    assert_eq!(config["config"]["observation_tokens"], true);
+    assert!(run_ok(&["checkpoint", ablation.to_str().unwrap()])
+        .contains("DiffMatcher on the current frame"));
+
+    // Its plans against the recorded keyframes: one row for the task, one for all, in
+    // millimetres and degrees, with the stay-put distance beside them.
+    let report = run_ok(&[
+        "checkpoint",
+        ablation.to_str().unwrap(),
+        "--keyframe-error",
+        d,
+        "--chunk-positions",
+        "2",
+    ]);
+    let rows: Vec<Vec<&str>> = report
+        .lines()
+        .filter(|l| l.trim_start().starts_with("close_box") || l.contains("all tasks"))
+        .map(|l| l.split_whitespace().collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "{report}");
+    for row in &rows {
+        let n = row.len();
+        let numbers: Vec<f64> = [n - 5, n - 4, n - 3, n - 1]
+            .iter()
+            .map(|&i| row[i].parse().unwrap())
+            .collect();
+        assert!(
+            numbers.iter().all(|v| v.is_finite() && *v >= 0.0),
+            "{report}"
+        );
+        assert!(row[n - 2].ends_with('%'), "{report}");
+    }
+    let missing = harness(&[
+        "checkpoint",
+        ablation.to_str().unwrap(),
+        "--keyframe-error",
+        tmp.path().join("nowhere").to_str().unwrap(),
+    ]);
+    assert!(!missing.status.success());
+    assert!(stderr(&missing).contains("nowhere"), "{}", stderr(&missing));
 
     // A model conditioned on its previous action trains and drives an episode.
     let previous = tmp.path().join("previous-action");

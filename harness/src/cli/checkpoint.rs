@@ -5,6 +5,7 @@
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
+use mind::keyframe_error::{keyframe_errors, median, ActionError};
 use mind::model::{Mind, WeightsDtype, WEIGHTS_FILE};
 
 use crate::failure::Failure;
@@ -21,6 +22,23 @@ pub struct CheckpointArgs {
     /// How the copy stores its weights.
     #[arg(long, value_enum, default_value_t = Dtype::F16, requires = "export")]
     pub dtype: Dtype,
+    /// Plan from every recorded step of this `harness collect` folder (ee_pose) and print, per
+    /// task, how far the plans land from the recorded actions: no simulator, the same inference as
+    /// an episode. On the training data it shows what the model fitted; on held-out demos what it
+    /// learnt.
+    #[arg(long, value_name = "DATA")]
+    pub keyframe_error: Option<PathBuf>,
+    /// With --keyframe-error: the first N episodes of each task (default: all).
+    #[arg(long, value_name = "N", requires = "keyframe_error")]
+    pub episodes_per_task: Option<usize>,
+    /// With --keyframe-error: compare chunk positions 0..K (0: the action taken at once).
+    #[arg(
+        long,
+        value_name = "K",
+        default_value_t = 1,
+        requires = "keyframe_error"
+    )]
+    pub chunk_positions: usize,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -55,10 +73,10 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
             mind.config.name,
             counts.total() as f64 / 1e6,
             bytes as f64 / 1e6,
-            if mind.config.video_pathway {
-                "on"
-            } else {
-                "off (action only)"
+            match (mind.config.video_pathway, mind.config.observation_tokens) {
+                (true, _) => "on",
+                (false, true) => "off (action only, DiffMatcher on the current frame)",
+                (false, false) => "off (action only, no image)",
             },
             if mind.config.previous_action {
                 " and previous action"
@@ -67,6 +85,25 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
             },
             mind.provenance
         );
+    }
+    if let Some(data) = &args.keyframe_error {
+        let mind = models
+            .iter()
+            .find(|m| m.config.actions.mode == policy::ActionMode::EePose)
+            .ok_or_else(|| {
+                Failure::Input(format!(
+                    "--keyframe-error: {} has no ee_pose model",
+                    args.dir.display()
+                ))
+            })?;
+        let errors = keyframe_errors(
+            mind,
+            data,
+            args.episodes_per_task,
+            args.chunk_positions.max(1),
+        )
+        .map_err(|e| Failure::Input(format!("--keyframe-error: {e}")))?;
+        print_keyframe_errors(data, &errors, args.chunk_positions.max(1));
     }
     let Some(out) = &args.export else {
         return Ok(());
@@ -125,4 +162,54 @@ fn copy_records(from: &Path, to: &Path) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+/// Medians per task and chunk position, then over every task.
+fn print_keyframe_errors(data: &Path, errors: &[ActionError], positions: usize) {
+    println!(
+        "plans against the recorded actions of {} (medians; 'stay put' is the error of a policy \
+         that keeps the gripper where it is):",
+        data.display()
+    );
+    println!(
+        "  {:<38} {:>5} {:>6} {:>12} {:>12} {:>9} {:>13}",
+        "task", "chunk", "plans", "position mm", "rotation deg", "gripper", "stay put mm"
+    );
+    let mut tasks: Vec<&str> = errors.iter().map(|e| e.task.as_str()).collect();
+    tasks.dedup();
+    tasks.sort();
+    tasks.dedup();
+    let row = |name: &str, k: usize, rows: Vec<&ActionError>| {
+        if rows.is_empty() {
+            return;
+        }
+        let agree = rows.iter().filter(|e| e.gripper_agrees).count();
+        println!(
+            "  {:<38} {:>5} {:>6} {:>12.0} {:>12.1} {:>8.0}% {:>13.0}",
+            name,
+            k,
+            rows.len(),
+            median(rows.iter().map(|e| e.position_mm).collect()),
+            median(rows.iter().map(|e| e.rotation_deg).collect()),
+            100.0 * agree as f64 / rows.len() as f64,
+            median(rows.iter().map(|e| e.stay_put_mm).collect()),
+        );
+    };
+    for k in 0..positions {
+        for task in &tasks {
+            row(
+                task,
+                k,
+                errors
+                    .iter()
+                    .filter(|e| e.task == *task && e.chunk_position == k)
+                    .collect(),
+            );
+        }
+        row(
+            "all tasks",
+            k,
+            errors.iter().filter(|e| e.chunk_position == k).collect(),
+        );
+    }
 }

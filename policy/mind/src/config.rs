@@ -11,6 +11,8 @@
 use nalgebra::{Matrix3, Rotation3, UnitQuaternion, Vector3};
 use serde::{Deserialize, Serialize};
 
+use crate::schedule::Prediction;
+
 use policy::action::{ActionMode, MAX_EE_ROTATION, MAX_EE_TRANSLATION};
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -27,9 +29,14 @@ pub struct MindConfig {
     /// Whether the instruction reaches the networks (the paper: yes; MinD's code: an empty prompt).
     pub text_input: bool,
     /// Whether HiDiff sees LoDiff's imagined latent. Off in the action-only baseline (the paper's
-    /// Table 3), which is trained and run with its video tokens zero and never runs LoDiff.
+    /// Table 3), which never runs LoDiff.
     #[serde(default = "enabled")]
     pub video_pathway: bool,
+    /// Without the video pathway: whether DiffMatcher reads the current frame's latent (the
+    /// paper's Table 3 row A, which trains DiffMatcher and HiDiff on the scene) instead of HiDiff
+    /// seeing zero tokens (action-only checkpoints without the field, which saw no image at all).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub observation_tokens: bool,
     /// Whether the condition token also reads the action the policy took last (in the model's
     /// units, with a flag for the first step, which has none). Off in checkpoints without it:
     /// conditioning on past actions can teach a model to copy them (de Haan et al., 2019).
@@ -154,6 +161,19 @@ pub struct HidiffConfig {
     pub cfg_scale: f64,
     /// Actions of each chunk executed before HiDiff plans again (1: a full re-plan every step).
     pub execute_steps: usize,
+    /// Whether each DDIM step clamps its predicted clean chunk to the normalised range [-1, 1]
+    /// (Diffusion Policy's `clip_sample`). Without it, the last step of the cosine schedule
+    /// (alpha-bar 2.4e-7) multiplies an error in the predicted noise by about 2,000, and the
+    /// actions land on the bounds. Off in checkpoints without the field, which were trained and
+    /// measured without it.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub clip_sample: bool,
+    /// What the DiT predicts. CogACT's epsilon (checkpoints without the field) cannot define the
+    /// chunk where the cosine schedule has no signal left, and a network's small error in the
+    /// noise there becomes a large one in the actions; v (Salimans & Ho 2022, as LoDiff) gives
+    /// the chunk directly at that end and the noise at the other.
+    #[serde(default, skip_serializing_if = "Prediction::is_epsilon")]
+    pub prediction: Prediction,
 }
 
 /// The actions the model predicts, in [-1, 1] per dimension, and the bounds (OpenVLA's q01 and
@@ -433,6 +453,7 @@ impl MindConfig {
             camera: "front".to_string(),
             text_input: true,
             video_pathway: true,
+            observation_tokens: false,
             previous_action: false,
             autoencoder,
             unet,
@@ -453,6 +474,8 @@ impl MindConfig {
                 ddim_steps: 10,
                 cfg_scale: 1.5,
                 execute_steps: 8,
+                clip_sample: true,
+                prediction: Prediction::V,
             },
             actions: ActionSpace::default_for(action_mode),
         })

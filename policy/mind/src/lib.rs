@@ -13,7 +13,8 @@
 //!   its data, augmentation and latent cache in `dataset` (kept for `--resume` by
 //!   `latent_cache`; what a resumed run must keep in `recipe`) and its micro-batches on parallel
 //!   threads in [`micro_batch`]; [`train_plot`]: its loss curves;
-//! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions.
+//! - [`policy`]: MinD as a [`policy::Policy`] with dual-rate execution and interventions;
+//! - [`keyframe_error`]: how far a checkpoint's plans land from a dataset's recorded actions.
 
 /// The ML framework MinD is written in.
 pub use burn;
@@ -23,6 +24,7 @@ pub mod config;
 mod dataset;
 pub mod device;
 pub mod dit;
+pub mod keyframe_error;
 mod latent_cache;
 pub mod layers;
 pub mod matcher;

@@ -18,7 +18,7 @@ use super::config::{ActionSpace, MindConfig, Readout, STATE_DIM};
 use super::dit::Dit;
 use super::layers::{from_vec, to_vec};
 use super::matcher::DiffMatcher;
-use super::schedule::{guided, Prediction, Schedule};
+use super::schedule::{guided, Schedule};
 use super::text::{TextEncoder, TextFeatures};
 use super::unet::Unet;
 use policy::observation::{Image, RobotState};
@@ -527,30 +527,34 @@ impl Mind {
             .hidiff_schedule
             .sampling_timesteps(self.config.hidiff.ddim_steps);
         for (i, &t) in timesteps.iter().enumerate() {
-            let eps = self.guided_noise(&x, t, &condition, &video, self.config.hidiff.cfg_scale);
+            let output =
+                self.guided_prediction(&x, t, &condition, &video, self.config.hidiff.cfg_scale);
             let previous = timesteps.get(i + 1).copied();
-            x = self
-                .hidiff_schedule
-                .ddim_step(Prediction::Epsilon, &eps, &x, t, previous);
+            let (schedule, prediction) = (&self.hidiff_schedule, self.config.hidiff.prediction);
+            x = match self.config.hidiff.clip_sample {
+                true => schedule.ddim_step_clipped(prediction, &output, &x, t, previous, 1.0),
+                false => schedule.ddim_step(prediction, &output, &x, t, previous),
+            };
         }
         x.chunks(dim).map(|a| a.to_vec()).collect()
     }
 
-    /// The DiT's noise prediction for the chunk `x` at step `t`, on the conditional path alone.
-    pub fn conditional_noise(
+    /// The DiT's output for the chunk `x` at step `t` (the noise or v, as `hidiff.prediction`
+    /// says), on the conditional path alone.
+    pub fn conditional_prediction(
         &self,
         x: &[f64],
         t: usize,
         condition: &Tensor<2>,
         video: &Tensor<3>,
     ) -> Vec<f64> {
-        self.noise_batch(x, t, condition.clone(), video.clone(), 1)
+        self.prediction_batch(x, t, condition.clone(), video.clone(), 1)
     }
 
     /// The guided prediction: with `scale` != 1 the batch holds the conditional path and the
     /// unconditional one (the learned null condition and zeroed video tokens), combined as
     /// u + scale (c - u); scale 1 runs the conditional path only.
-    pub fn guided_noise(
+    pub fn guided_prediction(
         &self,
         x: &[f64],
         t: usize,
@@ -559,16 +563,16 @@ impl Mind {
         scale: f64,
     ) -> Vec<f64> {
         if scale == 1.0 {
-            return self.conditional_noise(x, t, condition, video);
+            return self.conditional_prediction(x, t, condition, video);
         }
         let conditions = Tensor::cat(vec![condition.clone(), self.net.dit.null_condition(1)], 0);
         let videos = Tensor::cat(vec![video.clone(), video.zeros_like()], 0);
-        let out = self.noise_batch(x, t, conditions, videos, 2);
+        let out = self.prediction_batch(x, t, conditions, videos, 2);
         let (c, u) = out.split_at(x.len());
         guided(c, u, scale)
     }
 
-    fn noise_batch(
+    fn prediction_batch(
         &self,
         x: &[f64],
         t: usize,
@@ -586,8 +590,24 @@ impl Mind {
             .collect()
     }
 
-    /// The video tokens of a model without its video pathway (the action-only baseline): zeros,
-    /// as in its training.
+    /// The current frame's latent as a clip of `frames` copies, clean (timestep 0): what
+    /// DiffMatcher reads in a model without the video pathway that has `observation_tokens`.
+    pub fn observed_latent(&self, first_frame: Tensor<4>) -> Latent {
+        Latent {
+            clip: first_frame
+                .unsqueeze_dim::<5>(2)
+                .repeat_dim(2, self.config.frames),
+            timestep: 0,
+        }
+    }
+
+    /// Whether the model reads a camera at all.
+    pub fn reads_images(&self) -> bool {
+        self.config.video_pathway || self.config.observation_tokens
+    }
+
+    /// The video tokens of a model that reads no image (the action-only checkpoints without
+    /// `observation_tokens`): zeros, as in their training.
     pub fn blank_video_tokens(&self) -> Tensor<3> {
         let count = if self.config.matcher.query_tokens {
             self.config.matcher.tokens

@@ -91,6 +91,9 @@ pub enum Weights {
 pub struct StageTimes {
     pub lodiff_calls: usize,
     pub lodiff_s: f64,
+    /// DiffMatcher's calls (each LoDiff call's, or the current frame's in an action-only model)
+    /// and their time, the frame's encoding included where no LoDiff ran.
+    pub matcher_calls: usize,
     pub matcher_s: f64,
     pub hidiff_calls: usize,
     pub hidiff_s: f64,
@@ -214,8 +217,8 @@ impl MindPolicy {
     fn refresh_latent(&mut self, observation: &Observation) -> Result<(), PolicyError> {
         let mind = &self.models[self.active];
         let episode = self.episode.as_mut().expect("reset before act");
-        // Without the video pathway (the action-only ablation) there is no image to read.
-        if !mind.config.video_pathway {
+        // An action-only checkpoint from before `observation_tokens` reads no image.
+        if !mind.reads_images() {
             episode.tokens = Some((mind.blank_video_tokens(), observation.step));
             return Ok(());
         }
@@ -233,7 +236,11 @@ impl MindPolicy {
         let first = mind
             .encode_image(image)
             .map_err(|e| PolicyError::Failed(e.to_string()))?;
-        let mut latent: Latent = mind.imagine(first, &episode.text, &mut episode.rng);
+        let mut latent: Latent = match mind.config.video_pathway {
+            true => mind.imagine(first, &episode.text, &mut episode.rng),
+            // The action-only model (Table 3 row A): the scene as it is, no imagination.
+            false => mind.observed_latent(first),
+        };
         if self.intervention == Some(Intervention::LodiffNoise) {
             latent.clip = mind.gaussian(latent.clip.dims(), &mut episode.rng);
         }
@@ -248,9 +255,14 @@ impl MindPolicy {
         }
         // A lazy backend would defer the work: reading the (small) tokens back closes the stage.
         let _ = tokens.clone().into_data();
-        episode.times.lodiff_calls += 1;
-        episode.times.lodiff_s += (matched - started).as_secs_f64();
-        episode.times.matcher_s += matched.elapsed().as_secs_f64();
+        if mind.config.video_pathway {
+            episode.times.lodiff_calls += 1;
+            episode.times.lodiff_s += (matched - started).as_secs_f64();
+            episode.times.matcher_s += matched.elapsed().as_secs_f64();
+        } else {
+            episode.times.matcher_s += started.elapsed().as_secs_f64();
+        }
+        episode.times.matcher_calls += 1;
         episode.tokens = Some((tokens, observation.step));
         Ok(())
     }
@@ -281,10 +293,10 @@ impl Policy for MindPolicy {
         &self.label
     }
 
-    /// Only a model with the video pathway reads a camera (random weights are built at reset
-    /// with it).
+    /// Only a model with the video pathway or observation tokens reads a camera (random weights
+    /// are built at reset with the video pathway).
     fn uses_images(&self) -> bool {
-        self.models.is_empty() || self.models.iter().any(|m| m.config.video_pathway)
+        self.models.is_empty() || self.models.iter().any(Mind::reads_images)
     }
 
     fn reset(&mut self, start: &EpisodeStart) -> Result<(), PolicyError> {
@@ -371,7 +383,7 @@ impl Policy for MindPolicy {
         format!(
             "lodiff_ms={:.2} matcher_ms={:.2} hidiff_ms={:.2}",
             per(t.lodiff_s, t.lodiff_calls),
-            per(t.matcher_s, t.lodiff_calls),
+            per(t.matcher_s, t.matcher_calls),
             per(t.hidiff_s, t.hidiff_calls),
         )
     }

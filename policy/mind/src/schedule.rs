@@ -16,12 +16,29 @@ pub struct Schedule {
 }
 
 /// What a denoiser outputs.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Prediction {
+    #[default]
     /// The noise added (DDPM's epsilon).
     Epsilon,
     /// v = sqrt(alpha-bar) * noise - sqrt(1 - alpha-bar) * sample (Salimans & Ho 2022).
     V,
+}
+
+impl Prediction {
+    pub fn is_epsilon(&self) -> bool {
+        *self == Prediction::Epsilon
+    }
+
+    /// The training target at a step with alpha-bar `ab`, for a sample and the noise added.
+    pub fn target_coefficients(self, ab: f64) -> (f64, f64) {
+        // target = noise_coefficient * noise + sample_coefficient * sample
+        match self {
+            Prediction::Epsilon => (1.0, 0.0),
+            Prediction::V => (ab.sqrt(), -(1.0 - ab).sqrt()),
+        }
+    }
 }
 
 fn cumprod(betas: &[f64]) -> Vec<f64> {
@@ -164,9 +181,40 @@ impl Schedule {
         previous: Option<usize>,
     ) -> Vec<f64> {
         let (x0, eps) = self.sample_and_noise(prediction, output, x_t, t);
+        self.ddim_from(&x0, &eps, previous)
+    }
+
+    /// [`Schedule::ddim_step`] with the predicted clean sample clamped to [-bound, bound] and the
+    /// noise made consistent with it (Diffusion Policy's and diffusers' `clip_sample`): a small
+    /// error in a noise prediction at a step with almost no signal left cannot throw the sample
+    /// out of the data's range.
+    pub fn ddim_step_clipped(
+        &self,
+        prediction: Prediction,
+        output: &[f64],
+        x_t: &[f64],
+        t: usize,
+        previous: Option<usize>,
+        bound: f64,
+    ) -> Vec<f64> {
+        let (x0, eps) = self.sample_and_noise(prediction, output, x_t, t);
+        let ab = self.alphas_cumprod[t];
+        let x0: Vec<f64> = x0.iter().map(|x| x.clamp(-bound, bound)).collect();
+        let eps = match ab < 1.0 {
+            true => x_t
+                .iter()
+                .zip(&x0)
+                .map(|(x, c)| (x - ab.sqrt() * c) / (1.0 - ab).sqrt())
+                .collect(),
+            false => eps,
+        };
+        self.ddim_from(&x0, &eps, previous)
+    }
+
+    fn ddim_from(&self, x0: &[f64], eps: &[f64], previous: Option<usize>) -> Vec<f64> {
         let ab_prev = previous.map_or(1.0, |p| self.alphas_cumprod[p]);
         x0.iter()
-            .zip(&eps)
+            .zip(eps)
             .map(|(x, e)| ab_prev.sqrt() * x + (1.0 - ab_prev).sqrt() * e)
             .collect()
     }
@@ -272,6 +320,54 @@ mod tests {
         // From pure noise (alpha-bar = 0 at the last step) only v-prediction defines the sample.
         recovers(&lodiff, Prediction::V, 25);
         recovers(&lodiff, Prediction::V, 1);
+    }
+
+    /// An oracle whose noise is off by a little (a trained model's error) and that, like a
+    /// network, saturates on inputs far outside what it was trained on (|x_t| > 4): plain DDIM
+    /// amplifies the error at the first step (alpha-bar 2.4e-7) out of the oracle's range and
+    /// never returns, the clipped step stays in range and ends near the sample.
+    #[test]
+    fn clipped_ddim_keeps_a_slightly_wrong_oracle_in_range() {
+        let schedule = Schedule::cosine(100);
+        let x0: Vec<f64> = (0..16).map(|i| 0.9 * (i as f64 * 0.37).sin()).collect();
+        let noise: Vec<f64> = (0..16).map(|i| (i as f64 * 1.91).cos()).collect();
+        let timesteps = schedule.sampling_timesteps(10);
+        let run = |clip: bool| {
+            let mut x = schedule.add_noise(&x0, &noise, timesteps[0]);
+            for (k, &t) in timesteps.iter().enumerate() {
+                let ab = schedule.alphas_cumprod[t];
+                let eps: Vec<f64> = x
+                    .iter()
+                    .zip(&x0)
+                    .enumerate()
+                    .map(|(i, (xt, x0))| {
+                        let seen = xt.clamp(-4.0, 4.0);
+                        (seen - ab.sqrt() * x0) / (1.0 - ab).sqrt() + 0.05 * (i as f64).cos()
+                    })
+                    .collect();
+                let previous = timesteps.get(k + 1).copied();
+                x = match clip {
+                    true => {
+                        schedule.ddim_step_clipped(Prediction::Epsilon, &eps, &x, t, previous, 1.0)
+                    }
+                    false => schedule.ddim_step(Prediction::Epsilon, &eps, &x, t, previous),
+                };
+            }
+            x
+        };
+        let plain = run(false);
+        assert!(
+            plain.iter().any(|v| v.abs() > 10.0),
+            "the unclipped sample stayed in range: {plain:?}"
+        );
+        let clipped = run(true);
+        assert!(clipped.iter().all(|v| v.abs() <= 1.0), "{clipped:?}");
+        let error = clipped
+            .iter()
+            .zip(&x0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        assert!(error < 0.1, "clipped DDIM is {error} from the sample");
     }
 
     #[test]

@@ -4,7 +4,7 @@
 //!
 //! - L_video: LoDiff's v-prediction MSE on future frames of the clip, frame 0 kept clean (the
 //!   conditional mask), t ~ U{0..T'}, over the zero-terminal-SNR schedule;
-//! - L_action: HiDiff's epsilon MSE on the action chunk, t ~ U{0..100} over the cosine schedule,
+//! - L_action: HiDiff's epsilon (or v, as `hidiff.prediction`) MSE on the action chunk, t ~ U{0..100} over the cosine schedule,
 //!   with CogACT's condition dropout (0.1: the null condition) and MinD's video dropout (0.2:
 //!   zeroed tokens), conditioned on z_t = phi(v_t, t) of the same noisy clip;
 //! - L_align (diffusion forcing): ||phi(v_t, t) - sg(phi(v_0, 0))||^2.
@@ -19,6 +19,7 @@ use serde::{Deserialize, Serialize};
 
 use super::layers::from_vec;
 use super::model::Mind;
+use super::schedule::Prediction;
 
 /// One training batch, already normalised: frames in [-1, 1], actions in [-1, 1].
 pub struct Batch {
@@ -48,6 +49,9 @@ pub struct LossWeights {
     pub video_dropout: f64,
     /// The video pathway at all (false: the action-only ablation).
     pub use_video: bool,
+    /// Without the video pathway: DiffMatcher on the clip's clean frame 0 (Table 3 row A)
+    /// rather than zero tokens.
+    pub observation_tokens: bool,
 }
 
 impl Default for LossWeights {
@@ -61,6 +65,7 @@ impl Default for LossWeights {
             condition_dropout: 0.1,
             video_dropout: 0.2,
             use_video: true,
+            observation_tokens: false,
         }
     }
 }
@@ -138,8 +143,10 @@ pub fn losses(
         }
     };
 
-    let tokens = if weights.use_video {
-        let v0 = match (&batch.latents, &batch.frames) {
+    let reads_frames = weights.use_video || weights.observation_tokens;
+    let v0 = match reads_frames {
+        false => None,
+        true => Some(match (&batch.latents, &batch.frames) {
             (Some(latents), _) => latents.clone(),
             (None, Some(clips)) => {
                 // The autoencoder: every frame encoded (sampled from its Gaussian), frame 0
@@ -157,7 +164,21 @@ pub fn losses(
                     .swap_dims(1, 2)
             }
             (None, None) => panic!("a batch has frames or latents"),
-        };
+        }),
+    };
+    let video_keep = |rng: &mut ChaCha8Rng| -> Tensor<3> {
+        let keep: Vec<f64> = (0..b)
+            .map(|_| {
+                if unit_interval(rng) < weights.video_dropout {
+                    0.0
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        per_sample::<3>(&keep, device)
+    };
+    let tokens = if let (true, Some(v0)) = (weights.use_video, v0.clone()) {
         let [_, c, _, h, w] = v0.dims();
         // LoDiff: v-prediction on the clip.
         let schedule = &mind.lodiff_schedule;
@@ -207,17 +228,19 @@ pub fn losses(
         let z_t = net.matcher.forward(x_t, &steps);
         let z_0 = net.matcher.forward(v0, &vec![0; b]).detach();
         add(mse(z_t.clone(), z_0), weights.align, &mut values.align);
-        let keep: Vec<f64> = (0..b)
-            .map(|_| {
-                if unit_interval(rng) < weights.video_dropout {
-                    0.0
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        z_t * per_sample::<3>(&keep, device)
+        z_t * video_keep(rng)
+    } else if let Some(v0) = v0 {
+        // Row A: the scene as it is, frame 0 of each clip held over the clip, clean.
+        let [_, c, _, h, w] = v0.dims();
+        let observed = v0
+            .slice([0..b, 0..c, 0..1, 0..h, 0..w])
+            .repeat_dim(2, frames);
+        values.video = f64::NAN;
+        values.align = f64::NAN;
+        net.matcher.forward(observed, &vec![0; b]) * video_keep(rng)
     } else {
+        values.video = f64::NAN;
+        values.align = f64::NAN;
         let [tokens, hidden] = [mind.config.matcher.tokens, mind.config.dit.hidden];
         let count = if mind.config.matcher.query_tokens {
             tokens
@@ -227,8 +250,9 @@ pub fn losses(
         Tensor::zeros([b, count, hidden], device)
     };
 
-    // HiDiff: epsilon prediction on the chunk.
+    // HiDiff: epsilon or v prediction on the chunk.
     let schedule = &mind.hidiff_schedule;
+    let prediction = mind.config.hidiff.prediction;
     let [_, chunk, dim] = batch.actions.dims();
     let steps: Vec<usize> = (0..b).map(|_| index(rng, schedule.steps())).collect();
     let ab: Vec<f64> = steps.iter().map(|&t| schedule.alphas_cumprod[t]).collect();
@@ -253,7 +277,18 @@ pub fn losses(
     let condition = condition * keep.clone() + net.dit.null_condition(b) * (keep.neg() + 1.0);
     let timesteps: Vec<f32> = steps.iter().map(|&t| t as f32).collect();
     let predicted = net.dit.forward(noisy, &timesteps, condition, tokens);
-    add(mse(predicted, noise), weights.action, &mut values.action);
+    let target = match prediction {
+        Prediction::Epsilon => noise,
+        Prediction::V => {
+            let (n, x): (Vec<f64>, Vec<f64>) = ab
+                .iter()
+                .map(|&v| prediction.target_coefficients(v))
+                .unzip();
+            noise * per_sample::<3>(&n, device)
+                + batch.actions.clone() * per_sample::<3>(&x, device)
+        }
+    };
+    add(mse(predicted, target), weights.action, &mut values.action);
 
     let total = total.expect("at least the action loss has weight");
     values.total = scalar(&total);

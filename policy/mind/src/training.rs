@@ -42,7 +42,9 @@ pub enum TrainError {
 pub enum Ablation {
     /// The full model (video, action and alignment losses).
     None,
-    /// No video pathway at all: HiDiff from state and instruction (Table 3's action-only row).
+    /// No video pathway (Table 3's row A): no LoDiff, no video or alignment loss; DiffMatcher
+    /// reads the current frame's latent from the autoencoder of stage one, and HiDiff plans from
+    /// its tokens, the state and the instruction.
     ActionOnly,
     /// LoDiff and DiffMatcher kept but L_video off.
     NoVideoLoss,
@@ -271,6 +273,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     }
     config.actions = action_space(&episodes, mode, args.rotation);
     config.video_pathway = args.ablation != Ablation::ActionOnly;
+    config.observation_tokens = args.ablation == Ablation::ActionOnly;
     config.previous_action = args.previous_action;
     let weights = LossWeights {
         video: if matches!(args.ablation, Ablation::NoVideoLoss | Ablation::ActionOnly) {
@@ -285,6 +288,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             args.lambda_align
         },
         use_video: args.ablation != Ablation::ActionOnly,
+        observation_tokens: args.ablation == Ablation::ActionOnly,
         ..LossWeights::default()
     };
     let device = args
@@ -409,7 +413,8 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         .and_then(|_| log.flush())
         .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))
     };
-    let two_stage = weights.use_video && args.autoencoder_steps > 0;
+    let reads_frames = weights.use_video || weights.observation_tokens;
+    let two_stage = reads_frames && args.autoencoder_steps > 0;
     // Every step's randomness from (seed, stage, step): a resumed run continues the same sequence.
     let step_rng = |stage: u64, step: usize| {
         ChaCha8Rng::seed_from_u64(
@@ -498,7 +503,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
     while state.step < args.steps {
         let began = Instant::now();
         let mut rng = step_rng(2, state.step);
-        let source = match (weights.use_video, two_stage) {
+        let source = match (reads_frames, two_stage) {
             (false, _) => None,
             (true, true) => Some(ClipSource::Latents),
             (true, false) => Some(ClipSource::Frames),

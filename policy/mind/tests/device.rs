@@ -114,7 +114,7 @@ fn forward_outputs(mind: &Mind) -> Vec<(&'static str, Vec<f32>)> {
     let x: Vec<f64> = (0..chunk)
         .map(|i| ((i * 37 % 17) as f64 - 8.0) / 8.0)
         .collect();
-    let noise = mind.guided_noise(&x, 40, &condition, &tokens, mind.config.hidiff.cfg_scale);
+    let noise = mind.guided_prediction(&x, 40, &condition, &tokens, mind.config.hidiff.cfg_scale);
     let plan = mind.plan(condition.clone(), tokens.clone(), &mut rng);
     vec![
         ("text encoder (tokens)", to_vec(text.tokens)),

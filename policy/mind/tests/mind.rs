@@ -128,9 +128,12 @@ fn cfg_scale_one_is_the_conditional_prediction() {
     let z = mind.match_latent(&latent);
     let condition = mind.condition(&state(), None, &text);
     let x: Vec<f64> = (0..16 * 7).map(|i| (i as f64 * 0.37).sin()).collect();
-    let conditional = mind.conditional_noise(&x, 50, &condition, &z);
-    assert_eq!(mind.guided_noise(&x, 50, &condition, &z, 1.0), conditional);
-    let guided = mind.guided_noise(&x, 50, &condition, &z, 1.5);
+    let conditional = mind.conditional_prediction(&x, 50, &condition, &z);
+    assert_eq!(
+        mind.guided_prediction(&x, 50, &condition, &z, 1.0),
+        conditional
+    );
+    let guided = mind.guided_prediction(&x, 50, &condition, &z, 1.5);
     let gap: f64 = guided
         .iter()
         .zip(&conditional)
@@ -400,6 +403,47 @@ fn an_action_only_model_never_runs_lodiff_and_ignores_the_image() {
     let notes = policy.notes();
     assert!(notes.contains("lodiff_calls=0 hidiff_calls=2"), "{notes}");
     assert_eq!(run(&mut policy, 1), a, "other images, the same actions");
+}
+
+/// The action-only model of Table 3 row A: no LoDiff, DiffMatcher on the current frame.
+#[test]
+fn an_action_only_model_with_observation_tokens_reads_the_frame_and_never_runs_lodiff() {
+    let mut config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
+    config.video_pathway = false;
+    config.observation_tokens = true;
+    let dir = tempfile::tempdir().unwrap();
+    Mind::random_init(config, 3)
+        .unwrap()
+        .save(dir.path())
+        .unwrap();
+    let mut policy = MindPolicy::new(
+        Weights::Checkpoint(dir.path().to_path_buf()),
+        None,
+        MindDevice::Cpu,
+    )
+    .unwrap();
+    assert!(policy.uses_images());
+    let mut run = |rgb: u8| -> Vec<f64> {
+        policy.reset(&start(9)).unwrap();
+        let observation = Observation {
+            step: 0,
+            time: 0.0,
+            instruction: "close the box".into(),
+            images: vec![Image {
+                rgb: vec![rgb; 128 * 128 * 3],
+                ..image(128, 0)
+            }],
+            state: state(),
+        };
+        let action = policy.act(&observation).unwrap();
+        let notes = policy.notes();
+        assert!(notes.contains("lodiff_calls=0 hidiff_calls=1"), "{notes}");
+        assert!(policy.times().unwrap().matcher_calls == 1);
+        action
+    };
+    let (black, white) = (run(0), run(255));
+    assert_eq!(run(0), black, "a seed gives the same action");
+    assert_ne!(black, white, "the frame reaches the plan");
 }
 
 #[test]
