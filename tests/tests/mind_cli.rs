@@ -71,7 +71,9 @@ fn random_weights_run_reproducibly_and_say_so() {
     assert_eq!(plain(&a), plain(&b), "worker count changes nothing");
     for r in &a {
         assert_eq!(r.policy, "mind-tiny (random init)");
-        assert_eq!(r.status, results::Status::Timeout, "{}", r.error);
+        // Random weights may close the box by chance (keyframes inside the workspace); what
+        // matters is that the episode ran, not how it ended.
+        assert_ne!(r.status, results::Status::Error, "{}", r.error);
         assert!(
             r.policy_notes.contains("random_init=true"),
             "{}",
@@ -213,7 +215,7 @@ fn a_checkpoint_folder_with_one_model_per_mode_covers_both_suites() {
     let modes: Vec<&str> = rs.iter().map(|r| r.action_mode.as_str()).collect();
     assert_eq!(modes, ["ee_pose", "ee_delta"]);
     assert!(
-        rs.iter().all(|r| r.status == results::Status::Timeout),
+        rs.iter().all(|r| r.status != results::Status::Error),
         "{:?}",
         rs.iter().map(|r| &r.error).collect::<Vec<_>>()
     );
