@@ -4,9 +4,10 @@
 //!
 //! - L_video: LoDiff's v-prediction MSE on future frames of the clip, frame 0 kept clean (the
 //!   conditional mask), t ~ U{0..T'}, over the zero-terminal-SNR schedule;
-//! - L_action: HiDiff's epsilon (or v, as `hidiff.prediction`) MSE on the action chunk, t ~ U{0..100} over the cosine schedule,
-//!   with CogACT's condition dropout (0.1: the null condition) and MinD's video dropout (0.2:
-//!   zeroed tokens), conditioned on z_t = phi(v_t, t) of the same noisy clip;
+//! - L_action: HiDiff's epsilon (or v, as `hidiff.prediction` says) MSE on the action chunk,
+//!   t ~ U{0..100} over the cosine schedule, with CogACT's condition dropout (0.1: the null
+//!   condition) and MinD's video dropout (0.2: zeroed tokens), conditioned on z_t = phi(v_t, t) of
+//!   the same noisy clip (or, in the action-only model, on phi of the clean current frame);
 //! - L_align (diffusion forcing): ||phi(v_t, t) - sg(phi(v_0, 0))||^2.
 //!
 //! The two diffusion models draw their timesteps from their own schedules. Each term is returned
