@@ -143,12 +143,16 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     );
     let first_stage: Vec<Vec<f64>> = log_all(&ckpt).into_iter().filter(|r| r[9] == 1.0).collect();
     assert_eq!(first_stage.len(), 6, "the autoencoder trains alone first");
-    assert!(first_stage.iter().all(|r| r[6] > 0.0 && r[4] == 0.0));
+    assert!(
+        first_stage.iter().all(|r| r[6] > 0.0 && r[4].is_nan()),
+        "the first stage has only the autoencoder's terms"
+    );
     let rows = log(&ckpt);
     assert_eq!(rows.len(), 24);
     assert!(
-        rows.iter().all(|r| r[3] > 0.0 && r[4] > 0.0 && r[6] == 0.0),
-        "co-training on frozen latents"
+        rows.iter()
+            .all(|r| r[3] > 0.0 && r[4] > 0.0 && r[6].is_nan() && r[7].is_nan()),
+        "co-training on frozen latents: no autoencoder terms"
     );
     let (early, late) = (mean(&rows[..6], 2), mean(&rows[18..], 2));
     assert!(late < early, "the loss went from {early} to {late}");

@@ -531,10 +531,8 @@ impl Mind {
                 self.guided_prediction(&x, t, &condition, &video, self.config.hidiff.cfg_scale);
             let previous = timesteps.get(i + 1).copied();
             let (schedule, prediction) = (&self.hidiff_schedule, self.config.hidiff.prediction);
-            x = match self.config.hidiff.clip_sample {
-                true => schedule.ddim_step_clipped(prediction, &output, &x, t, previous, 1.0),
-                false => schedule.ddim_step(prediction, &output, &x, t, previous),
-            };
+            let clip = self.config.hidiff.clip_sample.then_some(1.0);
+            x = schedule.ddim_step(prediction, &output, &x, t, previous, clip);
         }
         x.chunks(dim).map(|a| a.to_vec()).collect()
     }

@@ -171,7 +171,10 @@ impl Schedule {
     }
 
     /// One deterministic DDIM step (eta = 0) from x_t to the previous visited timestep (`None`:
-    /// the clean sample).
+    /// the clean sample). With `clip = Some(bound)` the predicted clean sample is clamped to
+    /// [-bound, bound] and the noise made consistent with it (Diffusion Policy's and diffusers'
+    /// `clip_sample`): a small error in a noise prediction at a step with almost no signal left
+    /// cannot throw the sample out of the data's range.
     pub fn ddim_step(
         &self,
         prediction: Prediction,
@@ -179,25 +182,12 @@ impl Schedule {
         x_t: &[f64],
         t: usize,
         previous: Option<usize>,
+        clip: Option<f64>,
     ) -> Vec<f64> {
         let (x0, eps) = self.sample_and_noise(prediction, output, x_t, t);
-        self.ddim_from(&x0, &eps, previous)
-    }
-
-    /// [`Schedule::ddim_step`] with the predicted clean sample clamped to [-bound, bound] and the
-    /// noise made consistent with it (Diffusion Policy's and diffusers' `clip_sample`): a small
-    /// error in a noise prediction at a step with almost no signal left cannot throw the sample
-    /// out of the data's range.
-    pub fn ddim_step_clipped(
-        &self,
-        prediction: Prediction,
-        output: &[f64],
-        x_t: &[f64],
-        t: usize,
-        previous: Option<usize>,
-        bound: f64,
-    ) -> Vec<f64> {
-        let (x0, eps) = self.sample_and_noise(prediction, output, x_t, t);
+        let Some(bound) = clip else {
+            return self.ddim_from(&x0, &eps, previous);
+        };
         let ab = self.alphas_cumprod[t];
         let x0: Vec<f64> = x0.iter().map(|x| x.clamp(-bound, bound)).collect();
         let eps = match ab < 1.0 {
@@ -303,7 +293,8 @@ mod tests {
                     .map(|(e, x)| ab.sqrt() * e - (1.0 - ab).sqrt() * x)
                     .collect(),
             };
-            x = schedule.ddim_step(prediction, &output, &x, t, timesteps.get(k + 1).copied());
+            let previous = timesteps.get(k + 1).copied();
+            x = schedule.ddim_step(prediction, &output, &x, t, previous, None);
         }
         let error = x
             .iter()
@@ -346,12 +337,8 @@ mod tests {
                     })
                     .collect();
                 let previous = timesteps.get(k + 1).copied();
-                x = match clip {
-                    true => {
-                        schedule.ddim_step_clipped(Prediction::Epsilon, &eps, &x, t, previous, 1.0)
-                    }
-                    false => schedule.ddim_step(Prediction::Epsilon, &eps, &x, t, previous),
-                };
+                let clip = clip.then_some(1.0);
+                x = schedule.ddim_step(Prediction::Epsilon, &eps, &x, t, previous, clip);
             }
             x
         };

@@ -20,7 +20,6 @@ use serde::{Deserialize, Serialize};
 
 use super::layers::from_vec;
 use super::model::Mind;
-use super::schedule::Prediction;
 
 /// One training batch, already normalised: frames in [-1, 1], actions in [-1, 1].
 pub struct Batch {
@@ -111,6 +110,16 @@ fn per_sample<const D: usize>(values: &[f64], device: &Device) -> Tensor<D> {
     from_vec(values.iter().map(|&v| v as f32).collect(), shape, device)
 }
 
+/// Per sample, 0 with probability `dropout` and 1 otherwise.
+fn keep_mask(samples: usize, dropout: f64, rng: &mut ChaCha8Rng) -> Vec<f64> {
+    (0..samples)
+        .map(|_| match unit_interval(rng) < dropout {
+            true => 0.0,
+            false => 1.0,
+        })
+        .collect()
+}
+
 /// The loss of `batch` (a graph to call `backward` on) and its terms' values. All randomness
 /// (timesteps, noise, dropout) comes from `rng`.
 pub fn losses(
@@ -131,7 +140,12 @@ pub fn losses(
             .collect::<Vec<_>>(),
         device,
     );
-    let mut values = LossValues::default();
+    // The autoencoder's terms are computed only when it trains inside the step (from frames).
+    let mut values = LossValues {
+        reconstruction: f64::NAN,
+        kl: f64::NAN,
+        ..LossValues::default()
+    };
     let mut total: Option<Tensor<1>> = None;
     let mut add = |term: Tensor<1>, weight: f64, slot: &mut f64| {
         *slot = scalar(&term);
@@ -167,18 +181,8 @@ pub fn losses(
             (None, None) => panic!("a batch has frames or latents"),
         }),
     };
-    let video_keep = |rng: &mut ChaCha8Rng| -> Tensor<3> {
-        let keep: Vec<f64> = (0..b)
-            .map(|_| {
-                if unit_interval(rng) < weights.video_dropout {
-                    0.0
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        per_sample::<3>(&keep, device)
-    };
+    let video_keep =
+        |rng: &mut ChaCha8Rng| per_sample::<3>(&keep_mask(b, weights.video_dropout, rng), device);
     let tokens = if let (true, Some(v0)) = (weights.use_video, v0.clone()) {
         let [_, c, _, h, w] = v0.dims();
         // LoDiff: v-prediction on the clip.
@@ -265,30 +269,17 @@ pub fn losses(
     let noise = mind.gaussian([b, chunk, dim], rng);
     let noisy = batch.actions.clone() * a + noise.clone() * s;
     let condition = Tensor::cat(vec![batch.states.clone(), text.pooled], 1);
-    let keep: Vec<f64> = (0..b)
-        .map(|_| {
-            if unit_interval(rng) < weights.condition_dropout {
-                0.0
-            } else {
-                1.0
-            }
-        })
-        .collect();
-    let keep = per_sample::<2>(&keep, device);
+    let keep = per_sample::<2>(&keep_mask(b, weights.condition_dropout, rng), device);
     let condition = condition * keep.clone() + net.dit.null_condition(b) * (keep.neg() + 1.0);
     let timesteps: Vec<f32> = steps.iter().map(|&t| t as f32).collect();
     let predicted = net.dit.forward(noisy, &timesteps, condition, tokens);
-    let target = match prediction {
-        Prediction::Epsilon => noise,
-        Prediction::V => {
-            let (n, x): (Vec<f64>, Vec<f64>) = ab
-                .iter()
-                .map(|&v| prediction.target_coefficients(v))
-                .unzip();
-            noise * per_sample::<3>(&n, device)
-                + batch.actions.clone() * per_sample::<3>(&x, device)
-        }
-    };
+    // Epsilon's coefficients are 1 and 0: the noise, bit for bit.
+    let (n, x): (Vec<f64>, Vec<f64>) = ab
+        .iter()
+        .map(|&v| prediction.target_coefficients(v))
+        .unzip();
+    let target =
+        noise * per_sample::<3>(&n, device) + batch.actions.clone() * per_sample::<3>(&x, device);
     add(mse(predicted, target), weights.action, &mut values.action);
 
     let total = total.expect("at least the action loss has weight");
@@ -345,7 +336,10 @@ pub fn autoencoder_losses(
     let values = LossValues {
         reconstruction: scalar(&reconstruction),
         kl: scalar(&kl),
-        ..LossValues::default()
+        video: f64::NAN,
+        action: f64::NAN,
+        align: f64::NAN,
+        total: 0.0,
     };
     let total = reconstruction * weights.reconstruction + kl * weights.kl;
     let values = LossValues {
