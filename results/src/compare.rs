@@ -190,6 +190,24 @@ pub fn compare(
     })
 }
 
+impl TaskComparison {
+    /// The verdict with what triggered it: `regression (success, speed)`, `ok`.
+    fn verdict_reason(&self) -> String {
+        let causes: Vec<&str> = [
+            (self.success_regression, "success"),
+            (self.speed_regression, "speed"),
+        ]
+        .iter()
+        .filter(|(flagged, _)| *flagged)
+        .map(|(_, cause)| *cause)
+        .collect();
+        match causes.is_empty() {
+            true => self.verdict.clone(),
+            false => format!("{} ({})", self.verdict, causes.join(", ")),
+        }
+    }
+}
+
 impl Comparison {
     /// A Markdown table (for pull requests and job summaries); `plain` drops the pipes' header rule.
     pub fn to_table(&self, markdown: bool) -> String {
@@ -202,6 +220,7 @@ impl Comparison {
             "p (Holm)",
             "flipped pass->fail",
             "loop FPS",
+            "policy ms/action",
             "verdict",
         ];
         let row = |cells: Vec<String>| {
@@ -238,7 +257,12 @@ impl Comparison {
                 format!("{:.4} ({:.4})", t.p_value, t.p_holm),
                 flipped,
                 format!("{:.1} -> {:.1}", t.base_fps, t.current_fps),
-                t.verdict.clone(),
+                // Untimed ("-") below MIN_TIMED_POLICY_MS, as the verdict treats it.
+                match t.base_policy_ms.is_finite() && t.base_policy_ms >= MIN_TIMED_POLICY_MS {
+                    true => format!("{:.1} -> {:.1}", t.base_policy_ms, t.current_policy_ms),
+                    false => "-".into(),
+                },
+                t.verdict_reason(),
             ]));
         }
         out.push_str(&format!(

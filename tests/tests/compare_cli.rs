@@ -79,7 +79,9 @@ fn compare_flags_real_regressions_and_not_noise() {
     );
     let (_, table, _) = compare(&all_pass, &flipped, &["--markdown"]);
     assert!(
-        table.contains("| close_box |") && table.contains("REGRESSION"),
+        table.contains("| close_box |")
+            && table.contains("regression (success)")
+            && table.contains("REGRESSION"),
         "{table}"
     );
 
@@ -95,6 +97,20 @@ fn compare_flags_real_regressions_and_not_noise() {
     let (code, out, _) = compare(&all_pass, &slower30, &["--fps-tolerance", "0.2", "--json"]);
     assert_eq!(code, Some(1));
     assert!(out.contains("\"speed_regression\": true"), "{out}");
+    // A slower policy (20 -> 30 ms per action) is a speed regression too, and the table shows it.
+    let timed = |ms: f64| {
+        move |rs: &mut Vec<EpisodeRecord>| rs.iter_mut().for_each(|r| r.policy_ms_per_step = ms)
+    };
+    let (base20, slow30) = (
+        variant(&all_pass, "policy-20ms", timed(20.0)),
+        variant(&all_pass, "policy-30ms", timed(30.0)),
+    );
+    let (code, table, _) = compare(&base20, &slow30, &["--fps-tolerance", "0.2"]);
+    assert_eq!(code, Some(1), "{table}");
+    assert!(
+        table.contains("20.0 -> 30.0") && table.contains("regression (speed)"),
+        "{table}"
+    );
 
     // Another base seed: no pairs, so Fisher.
     let other = base_run(tmp.path(), "7");
