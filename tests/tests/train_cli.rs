@@ -32,6 +32,28 @@ fn log_all(dir: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+/// The tensors of a safetensors file by name, as their raw bytes (the header's order, and so the
+/// file's bytes, change from one save to the next).
+fn tensors(path: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    let bytes = std::fs::read(path).unwrap();
+    let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+    let header: serde_json::Map<String, serde_json::Value> =
+        serde_json::from_slice(&bytes[8..8 + n]).unwrap();
+    let data = &bytes[8 + n..];
+    header
+        .into_iter()
+        .filter(|(name, _)| name != "__metadata__")
+        .map(|(name, info)| {
+            let offsets = info["data_offsets"].as_array().unwrap();
+            let (start, end) = (
+                offsets[0].as_u64().unwrap() as usize,
+                offsets[1].as_u64().unwrap() as usize,
+            );
+            (name, data[start..end].to_vec())
+        })
+        .collect()
+}
+
 fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for entry in std::fs::read_dir(from).unwrap() {
@@ -221,6 +243,20 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
     let resumed = log(&ckpt);
     assert_eq!(resumed.len(), 28);
     assert_eq!(resumed[24][0], 25.0, "resumed at step 25");
+    // The moving average goes on after a resume: every DiT tensor of the step-28 checkpoint
+    // differs from step 24's (the average loaded from the checkpoint once kept its own parameter
+    // ids, matched none of the trained ones and was never updated again).
+    let (before, after) = (
+        tensors(&ckpt.join("steps/000024/model.safetensors")),
+        tensors(&ckpt.join("model.safetensors")),
+    );
+    let dit: Vec<&String> = before.keys().filter(|k| k.starts_with("dit.")).collect();
+    assert!(dit.len() > 20, "{} DiT tensors", dit.len());
+    let unchanged: Vec<&&String> = dit.iter().filter(|k| before[**k] == after[**k]).collect();
+    assert!(
+        unchanged.is_empty(),
+        "unchanged after --resume: {unchanged:?}"
+    );
     let mut again = train.to_vec();
     again[4] = encoding.to_str().unwrap();
     let output = harness(&[&again[..], &["--steps", "28", "--resume"]].concat());

@@ -16,7 +16,7 @@ use crate::micro_batch;
 use crate::model::{Mind, MindNet};
 use crate::recipe::{check_resume, recipe, Recipe};
 use crate::train::{autoencoder_losses, losses, LossValues, LossWeights};
-use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
+use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
 use burn::optim::grad_clipping::GradientClippingConfig;
 use burn::optim::AdamWConfig;
 use burn::tensor::Tensor;
@@ -161,39 +161,53 @@ impl Ema {
     /// decay, (1 + step) / (10 + step), so that the random initialisation fades fast.
     fn update(&mut self, net: &MindNet, step: usize) {
         let decay = self.decay.min((1 + step) as f64 / (10 + step) as f64);
-        let mut current = Collect(HashMap::new());
+        let mut current = Collect(Vec::new());
         net.valid().visit(&mut current);
-        self.net = self.net.clone().map(&mut Blend {
+        let mut blend = Blend {
             decay,
-            current: current.0,
-        });
+            current: current.0.into_iter(),
+        };
+        self.net = self.net.clone().map(&mut blend);
+        assert!(
+            blend.current.next().is_none(),
+            "the average has fewer parameters"
+        );
     }
 }
 
-/// Every parameter, flattened, by id.
-struct Collect(HashMap<ParamId, Tensor<1>>);
+/// Every parameter, flattened, in the order a visitor meets them.
+struct Collect(Vec<Tensor<1>>);
 
 impl ModuleVisitor for Collect {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         let value = param.val();
         let n = value.shape().num_elements();
-        self.0.insert(param.id, value.reshape([n]));
+        self.0.push(value.reshape([n]));
     }
 }
 
+/// The average and the current weights paired by their place in the module, not by parameter id:
+/// an average loaded from a checkpoint (`--resume`) has ids of its own, and matched by id it was
+/// never updated again (every resumed training before this kept the average of its first run).
 struct Blend {
     decay: f64,
-    current: HashMap<ParamId, Tensor<1>>,
+    current: std::vec::IntoIter<Tensor<1>>,
 }
 
 impl ModuleMapper for Blend {
     fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        let Some(current) = self.current.remove(&param.id) else {
-            return param;
-        };
+        let current = self
+            .current
+            .next()
+            .expect("the average and the weights have the same parameters");
         let decay = self.decay;
         param.map(|average| {
             let dims = average.dims();
+            assert_eq!(
+                current.dims()[0],
+                dims.iter().product::<usize>(),
+                "the average and the weights have the same shapes"
+            );
             average * decay + current.reshape(dims) * (1.0 - decay)
         })
     }
