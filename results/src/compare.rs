@@ -56,6 +56,12 @@ pub struct Comparison {
 /// Policy milliseconds per action below which latency is not compared.
 pub const MIN_TIMED_POLICY_MS: f64 = 1.0;
 
+/// Whether a policy's milliseconds per action are worth comparing: under a millisecond per action
+/// (the expert, cached chunks) relative changes are noise, and a run without the figure has NaN.
+fn is_timed(policy_ms: f64) -> bool {
+    policy_ms.is_finite() && policy_ms >= MIN_TIMED_POLICY_MS
+}
+
 type Group<'a> = BTreeMap<(usize, usize), &'a EpisodeRecord>;
 
 fn groups(records: &[EpisodeRecord]) -> BTreeMap<(String, usize), (String, Group<'_>)> {
@@ -145,11 +151,8 @@ pub fn compare(
         let slower = base_fps.is_finite()
             && current_fps.is_finite()
             && current_fps < base_fps * (1.0 - options.fps_tolerance);
-        // Policy latency only where it is worth timing: under a millisecond per action (the expert,
-        // cached chunks) its relative changes are noise.
-        let laggier = base_ms.is_finite()
+        let laggier = is_timed(base_ms)
             && current_ms.is_finite()
-            && base_ms >= MIN_TIMED_POLICY_MS
             && current_ms > base_ms * (1.0 + options.fps_tolerance);
         tasks.push(TaskComparison {
             task: task.clone(),
@@ -257,8 +260,8 @@ impl Comparison {
                 format!("{:.4} ({:.4})", t.p_value, t.p_holm),
                 flipped,
                 format!("{:.1} -> {:.1}", t.base_fps, t.current_fps),
-                // Untimed ("-") below MIN_TIMED_POLICY_MS, as the verdict treats it.
-                match t.base_policy_ms.is_finite() && t.base_policy_ms >= MIN_TIMED_POLICY_MS {
+                // Untimed ("-") as the verdict treats it.
+                match is_timed(t.base_policy_ms) {
                     true => format!("{:.1} -> {:.1}", t.base_policy_ms, t.current_policy_ms),
                     false => "-".into(),
                 },

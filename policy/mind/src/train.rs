@@ -333,18 +333,14 @@ pub fn autoencoder_losses(
     rng: &mut ChaCha8Rng,
 ) -> (Tensor<1>, LossValues) {
     let (_, (reconstruction, kl)) = autoencoder_terms(mind, images, rng, None);
+    let total = reconstruction.clone() * weights.reconstruction + kl.clone() * weights.kl;
     let values = LossValues {
         reconstruction: scalar(&reconstruction),
         kl: scalar(&kl),
         video: f64::NAN,
         action: f64::NAN,
         align: f64::NAN,
-        total: 0.0,
-    };
-    let total = reconstruction * weights.reconstruction + kl * weights.kl;
-    let values = LossValues {
         total: scalar(&total),
-        ..values
     };
     (total, values)
 }
