@@ -24,7 +24,7 @@ pub struct Report {
     pub what: String,
     pub model: String,
     pub random_init: bool,
-    /// `cpu`, `wgpu` or `cuda`.
+    /// `cpu`, `wgpu`, `cuda` or `libtorch`.
     pub device: MindDevice,
     /// The device in words (the CPU's thread count).
     pub device_detail: String,

@@ -33,7 +33,7 @@ pub struct ServeArgs {
     /// with a model per mode (the shipped one) and for random weights].
     #[arg(long)]
     pub action_mode: Option<String>,
-    /// Where MinD computes: cpu, wgpu or cuda (see `harness run --help`) [default: cpu].
+    /// Where MinD computes: cpu, wgpu, cuda or libtorch (see `harness run --help`) [default: cpu].
     #[arg(long, value_name = "DEVICE")]
     pub device: Option<MindDevice>,
     /// Stop after this many connections (for tests) [default: serve forever].

@@ -40,8 +40,9 @@ pub struct RunArgs {
     /// random-latent, freeze-lodiff or swap-instruction=TEXT.
     #[arg(long, value_name = "WHAT")]
     pub intervention: Option<String>,
-    /// Where MinD computes: cpu (burn's flex backend), wgpu (a Vulkan, Metal or DX12 GPU) or cuda
-    /// (a build with --features cuda). An episode is a pure function of its seed on one device;
+    /// Where MinD computes: cpu (burn's flex backend), wgpu (a Vulkan, Metal or DX12 GPU), cuda
+    /// (a build with --features cuda) or libtorch (PyTorch's CPU kernels, a build with --features
+    /// tch). An episode is a pure function of its seed on one device;
     /// devices differ in the last bits [default: cpu].
     #[arg(long, value_name = "DEVICE")]
     pub device: Option<MindDevice>,

@@ -1,5 +1,6 @@
-//! Where MinD's tensors live: burn's `flex` CPU backend, any GPU through burn's wgpu backend, or
-//! NVIDIA GPUs through burn's CUDA backend (a cargo feature, off by default).
+//! Where MinD's tensors live: burn's `flex` CPU backend, any GPU through burn's wgpu backend,
+//! NVIDIA GPUs through burn's CUDA backend, or the CPU through burn's LibTorch backend (PyTorch's
+//! own kernels; the last two are cargo features, off by default).
 
 use std::fmt;
 use std::panic::{self, AssertUnwindSafe};
@@ -22,9 +23,13 @@ pub enum MindDevice {
     Wgpu,
     /// burn's CUDA backend on GPU 0 (build with `--features cuda`).
     Cuda,
+    /// burn's LibTorch backend on the CPU: PyTorch's kernels (oneDNN convolutions) under burn's
+    /// autodiff (build with `--features tch` against PyTorch 2.9.0).
+    #[serde(rename = "libtorch")]
+    LibTorch,
 }
 
-pub const DEVICES: [&str; 3] = ["cpu", "wgpu", "cuda"];
+pub const DEVICES: [&str; 4] = ["cpu", "wgpu", "cuda", "libtorch"];
 
 impl MindDevice {
     pub fn name(self) -> &'static str {
@@ -32,6 +37,7 @@ impl MindDevice {
             MindDevice::Cpu => "cpu",
             MindDevice::Wgpu => "wgpu",
             MindDevice::Cuda => "cuda",
+            MindDevice::LibTorch => "libtorch",
         }
     }
 
@@ -43,6 +49,7 @@ impl MindDevice {
             MindDevice::Cpu => return Ok(Device::flex()),
             MindDevice::Wgpu => wgpu_device()?,
             MindDevice::Cuda => cuda_device()?,
+            MindDevice::LibTorch => libtorch_device()?,
         };
         probe(&device).map_err(|message| {
             MindError::Device(format!(
@@ -70,6 +77,15 @@ pub fn describe(device: &Device) -> String {
     if *device == Device::flex() {
         return format!("the CPU, burn flex on {} threads", cpu_threads());
     }
+    #[cfg(feature = "tch")]
+    #[allow(deprecated)] // See libtorch_device.
+    if *device == Device::libtorch() {
+        return format!(
+            "the CPU, burn LibTorch (PyTorch {}) on {} threads",
+            TORCH_VERSION,
+            tch::get_num_threads()
+        );
+    }
     format!("{device:?}")
 }
 
@@ -89,7 +105,7 @@ fn wgpu_device() -> Result<Device, MindError> {
 
 #[cfg(not(feature = "wgpu"))]
 fn wgpu_device() -> Result<Device, MindError> {
-    Err(not_compiled("wgpu"))
+    Err(not_compiled("wgpu", "wgpu"))
 }
 
 #[cfg(feature = "cuda")]
@@ -99,13 +115,30 @@ fn cuda_device() -> Result<Device, MindError> {
 
 #[cfg(not(feature = "cuda"))]
 fn cuda_device() -> Result<Device, MindError> {
-    Err(not_compiled("cuda"))
+    Err(not_compiled("cuda", "cuda"))
+}
+
+/// The PyTorch whose C++ library `--features tch` builds against (tch 0.22's).
+#[cfg(feature = "tch")]
+const TORCH_VERSION: &str = "2.9.0";
+
+// burn 0.22 deprecates its LibTorch backend in favour of its CubeCL ones; it is still the one
+// that computes with PyTorch's own CPU kernels (oneDNN convolutions), which is why it is here.
+#[cfg(feature = "tch")]
+#[allow(deprecated)]
+fn libtorch_device() -> Result<Device, MindError> {
+    Ok(Device::libtorch())
+}
+
+#[cfg(not(feature = "tch"))]
+fn libtorch_device() -> Result<Device, MindError> {
+    Err(not_compiled("libtorch", "tch"))
 }
 
 #[allow(dead_code)] // Unused when every backend is compiled in.
-fn not_compiled(feature: &str) -> MindError {
+fn not_compiled(device: &str, feature: &str) -> MindError {
     MindError::Device(format!(
-        "--device {feature}: this harness was built without it; rebuild with `cargo build --release \
+        "--device {device}: this harness was built without it; rebuild with `cargo build --release \
          -p harness --features {feature}`"
     ))
 }
@@ -144,6 +177,7 @@ impl FromStr for MindDevice {
             "cpu" => Ok(MindDevice::Cpu),
             "wgpu" => Ok(MindDevice::Wgpu),
             "cuda" => Ok(MindDevice::Cuda),
+            "libtorch" => Ok(MindDevice::LibTorch),
             other => Err(format!(
                 "unknown device {other:?}; expected one of {}",
                 DEVICES.join(", ")

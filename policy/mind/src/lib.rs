@@ -2,7 +2,7 @@
 //! (DiffMatcher) and a fast action-diffusion policy (HiDiff-Policy), on burn's CPU backend
 //! (`flex`) or a GPU (wgpu, CUDA).
 //!
-//! - [`device`]: where the tensors live (`--device cpu | wgpu | cuda`);
+//! - [`device`]: where the tensors live (`--device cpu | wgpu | cuda | libtorch`);
 //! - [`config`]: the presets (`tiny`, `small` = MinD-S, `base` = MinD-B) and every option;
 //! - [`schedule`]: both diffusion schedules, DDIM and classifier-free guidance on plain numbers;
 //! - [`layers`]: attention, transformer layers, timestep embeddings, residual blocks;

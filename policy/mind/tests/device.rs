@@ -1,7 +1,8 @@
-//! MinD on burn's wgpu backend agrees with the CPU (`flex`): every network's forward output and a
-//! few co-training steps of the tiny preset, from the same seed.
+//! MinD on burn's wgpu backend, and on its LibTorch backend (`--features tch`), agrees with the
+//! CPU (`flex`): every network's forward output and a few co-training steps of the tiny preset,
+//! from the same seed.
 //!
-//! Needs a wgpu adapter (any GPU, or Mesa's lavapipe). Without one the tests say so and pass,
+//! wgpu needs an adapter (any GPU, or Mesa's lavapipe). Without one the tests say so and pass,
 //! unless `MIND_TEST_WGPU=required` (CI sets it), where a missing adapter fails them.
 
 use burn::optim::{AdamWConfig, GradientsParams};
@@ -65,15 +66,15 @@ fn relative_difference(cpu: &[f32], gpu: &[f32]) -> f64 {
     worst / scale
 }
 
-fn agree(what: &str, cpu: Vec<f32>, gpu: Vec<f32>) {
-    let d = relative_difference(&cpu, &gpu);
+fn agree(what: &str, cpu: Vec<f32>, other: Vec<f32>, device: &str) {
+    let d = relative_difference(&cpu, &other);
     eprintln!(
-        "{what}: {} values, max |cpu - wgpu| / max |cpu| = {d:.2e}",
+        "{what}: {} values, max |cpu - {device}| / max |cpu| = {d:.2e}",
         cpu.len()
     );
     assert!(
         d.is_finite() && d < TOLERANCE,
-        "{what}: wgpu differs from the CPU by {d:.2e}"
+        "{what}: {device} differs from the CPU by {d:.2e}"
     );
     assert!(
         cpu.iter().any(|v| *v != 0.0),
@@ -133,26 +134,36 @@ fn forward_outputs(mind: &Mind) -> Vec<(&'static str, Vec<f32>)> {
     ]
 }
 
-/// Random weights drawn for wgpu equal the CPU's (both are drawn on the CPU), every network's
-/// output agrees within the tolerance, a saved checkpoint loaded on wgpu acts bit for bit as the
-/// model it was saved from, and a second model from the same seed gives the same outputs.
-#[test]
-fn every_network_agrees_with_the_cpu_on_wgpu_and_follows_its_seed() {
-    let Some(gpu) = wgpu() else { return };
+/// Random weights drawn for `device` equal the CPU's (both are drawn on the CPU), every network's
+/// output agrees within the tolerance, a saved checkpoint loaded on `device` acts bit for bit as
+/// the model it was saved from, and a second model from the same seed gives the same outputs.
+fn networks_agree_with_the_cpu(device: Device, name: &str) {
     let cpu = Mind::random_init_on(tiny(), 11, Device::flex()).unwrap();
-    let on_gpu = Mind::random_init_on(tiny(), 11, gpu.clone()).unwrap();
-    let gpu_outputs = forward_outputs(&on_gpu);
-    for ((what, a), (_, b)) in forward_outputs(&cpu).into_iter().zip(gpu_outputs.clone()) {
-        agree(what, a, b);
+    let on_device = Mind::random_init_on(tiny(), 11, device.clone()).unwrap();
+    let outputs = forward_outputs(&on_device);
+    for ((what, a), (_, b)) in forward_outputs(&cpu).into_iter().zip(outputs.clone()) {
+        agree(what, a, b, name);
     }
     let dir = tempfile::tempdir().unwrap();
     cpu.save(dir.path()).unwrap();
-    let loaded = Mind::load_on(dir.path(), gpu).unwrap();
+    let loaded = Mind::load_on(dir.path(), device).unwrap();
     assert_eq!(
         forward_outputs(&loaded),
-        gpu_outputs,
+        outputs,
         "the same weights on the same device gave different outputs"
     );
+}
+
+#[test]
+fn every_network_agrees_with_the_cpu_on_wgpu_and_follows_its_seed() {
+    let Some(gpu) = wgpu() else { return };
+    networks_agree_with_the_cpu(gpu, "wgpu");
+}
+
+#[cfg(feature = "tch")]
+#[test]
+fn every_network_agrees_with_the_cpu_on_libtorch_and_follows_its_seed() {
+    networks_agree_with_the_cpu(MindDevice::LibTorch.open().unwrap(), "libtorch");
 }
 
 /// A co-training batch of latent clips (the recipe's second stage), from `seed`.
@@ -209,19 +220,39 @@ fn train(device: Device) -> (Vec<f64>, Vec<(&'static str, Vec<f32>)>) {
     (totals, forward_outputs(&mind))
 }
 
+/// Two AdamW steps on `device` give the CPU's losses and outputs within the tolerance.
+fn training_agrees_with_the_cpu(device: Device, name: &str) {
+    let (cpu_losses, cpu_after) = train(Device::flex());
+    let (losses, after) = train(device);
+    eprintln!("losses: cpu {cpu_losses:?}, {name} {losses:?}");
+    for (a, b) in cpu_losses.iter().zip(&losses) {
+        assert!(
+            ((a - b) / a).abs() < TOLERANCE,
+            "a training loss differs: cpu {a}, {name} {b}"
+        );
+    }
+    for ((what, a), (_, b)) in cpu_after.into_iter().zip(after) {
+        agree(&format!("{what} after 2 AdamW steps"), a, b, name);
+    }
+}
+
 #[test]
 fn training_steps_agree_with_the_cpu_on_wgpu() {
     let Some(gpu) = wgpu() else { return };
-    let (cpu_losses, cpu_after) = train(Device::flex());
-    let (gpu_losses, gpu_after) = train(gpu);
-    eprintln!("losses: cpu {cpu_losses:?}, wgpu {gpu_losses:?}");
-    for (a, b) in cpu_losses.iter().zip(&gpu_losses) {
-        assert!(
-            ((a - b) / a).abs() < TOLERANCE,
-            "a training loss differs: cpu {a}, wgpu {b}"
-        );
-    }
-    for ((what, a), (_, b)) in cpu_after.into_iter().zip(gpu_after) {
-        agree(&format!("{what} after 2 AdamW steps"), a, b);
-    }
+    training_agrees_with_the_cpu(gpu, "wgpu");
+}
+
+#[cfg(feature = "tch")]
+#[test]
+fn training_steps_agree_with_the_cpu_on_libtorch() {
+    let device = MindDevice::LibTorch.open().unwrap();
+    training_agrees_with_the_cpu(device.clone(), "libtorch");
+    // A training is a pure function of its seed on one device: PyTorch's CPU kernels run in a
+    // fixed order for a fixed thread count (wgpu's autotuner picks kernels by timing, so there
+    // the CPU stays the reference).
+    assert_eq!(
+        train(device.clone()),
+        train(device),
+        "two trainings on libtorch from the same seed differ"
+    );
 }

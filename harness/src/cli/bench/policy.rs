@@ -35,7 +35,7 @@ pub struct PolicyBenchArgs {
     /// The training batch of --networks (`harness train`'s default).
     #[arg(long, default_value_t = 16, requires = "networks")]
     pub batch: usize,
-    /// Where MinD computes: cpu, wgpu or cuda (see `harness run --help`).
+    /// Where MinD computes: cpu, wgpu, cuda or libtorch (see `harness run --help`).
     #[arg(long, default_value_t = MindDevice::Cpu, value_name = "DEVICE")]
     pub device: MindDevice,
     #[arg(long)]
