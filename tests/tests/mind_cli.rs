@@ -342,3 +342,30 @@ fn policy_mind_runs_the_shipped_checkpoint_by_default() {
         .sum();
     assert!(bytes < 50_000_000, "{bytes} bytes");
 }
+
+/// A device this build lacks is refused before any episode runs, naming the cargo feature that
+/// brings it (the default build, which the README's test command makes, has no `tch`).
+#[test]
+fn a_device_not_compiled_in_is_refused_naming_its_feature() {
+    let tmp = tempfile::tempdir().unwrap();
+    let output = harness(&[
+        "--task",
+        "close_box",
+        "--policy",
+        "mind",
+        "--random-init",
+        "--device",
+        "libtorch",
+        "--trials",
+        "1",
+        "--out",
+        tmp.path().join("x").to_str().unwrap(),
+    ]);
+    assert_ne!(output.status.code(), Some(0), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("--device libtorch") && stderr(&output).contains("--features tch"),
+        "{}",
+        stderr(&output)
+    );
+    assert!(!tmp.path().join("x").join("episodes.csv").exists());
+}

@@ -25,7 +25,6 @@ pub enum MindDevice {
     Cuda,
     /// burn's LibTorch backend on the CPU: PyTorch's kernels (oneDNN convolutions) under burn's
     /// autodiff (build with `--features tch` against PyTorch 2.9.0).
-    #[serde(rename = "libtorch")]
     LibTorch,
 }
 
@@ -139,7 +138,13 @@ fn libtorch_device() -> Result<Device, MindError> {
 fn not_compiled(device: &str, feature: &str) -> MindError {
     MindError::Device(format!(
         "--device {device}: this harness was built without it; rebuild with `cargo build --release \
-         -p harness --features {feature}`"
+         -p harness --features {feature}`{}",
+        if feature == "tch" {
+            " in a Python environment with PyTorch 2.9.0 and LIBTORCH_USE_PYTORCH=1 (the README's \
+             \"Devices\")"
+        } else {
+            ""
+        }
     ))
 }
 
