@@ -23,11 +23,11 @@ echo "round,device,cotrain_samples_per_s,autoencoder_crops_per_s,encode_frames_p
 for round in $(seq 1 "$rounds"); do
   for device in $devices; do
     out="$work/$device-$round"
-    start=$(date +%s.%N)
+    start=$(date +%s%N)
     "$harness" train --data "$data" --config tiny --out "$out" --steps "$steps" --batch 16 \
       --autoencoder-steps 3 --latent-variants 1 --checkpoint-every 1000000 --device "$device" "$@" \
       > "$work/log" 2>&1 || { cat "$work/log" >&2; exit 1; }
-    wall=$(echo "$(date +%s.%N) - $start" | bc)
+    wall=$(( ($(date +%s%N) - start) / 1000000 ))
     encode=$(sed -n 's/.*autoencoder frozen: \([0-9]*\) frame variants [a-z]* in \([0-9.]*\) s.*/\1 \2/p' "$work/log" |
       awk '{ printf "%.1f", $1 / $2 }')
     python3 - "$out/train_log.csv" "$round" "$device" "$encode" "$wall" <<'EOF'
@@ -37,7 +37,7 @@ rows = list(csv.DictReader(open(path)))
 def median(stage):
     rates = [float(r["samples_per_s"]) for r in rows if r["stage"] == stage][1:]
     return f"{statistics.median(rates):.2f}" if rates else ""
-print(f"{round_},{device},{median('2')},{median('1')},{encode},{float(wall):.1f}")
+print(f"{round_},{device},{median('2')},{median('1')},{encode},{int(wall) / 1000:.1f}")
 EOF
   done
 done
