@@ -26,7 +26,7 @@ use policy::{ActionMode, EpisodeStart, Image, Observation};
 use tasks::conditions::{all_hold, progress};
 use tasks::{Episode, Task};
 
-use crate::render::{CameraRequest, Outputs, Renderer};
+use crate::render::{CameraRequest, Frame, Outputs, Renderer};
 use crate::sim::{SimConfig, SimError, World};
 
 /// Control steps RLBench lets a freshly placed scene settle before the first action.
@@ -262,16 +262,22 @@ impl Env {
     /// The configured cameras' RGB images now (empty when not rendering).
     pub fn render_cameras(&mut self) -> Result<Vec<Image>, EnvError> {
         let size = self.config.image_size;
+        Ok(images_of(self.render_frames(Outputs::RGB)?, size))
+    }
+
+    /// The configured cameras' images now, with depth and segmentation when `outputs` asks (empty
+    /// when not rendering), in the order of [`EpisodeConfig::cameras`].
+    pub fn render_frames(&mut self, outputs: Outputs) -> Result<Vec<Frame>, EnvError> {
         let a = self.active.as_ref().ok_or(EnvError::NoEpisode)?;
         let Some(renderer) = self.renderer.as_mut().filter(|_| a.renders) else {
             return Ok(Vec::new());
         };
         let t = Instant::now();
         let frames = renderer
-            .render(&a.world, &a.requests, Outputs::RGB)
+            .render(&a.world, &a.requests, outputs)
             .map_err(|e| EnvError::Render(e.to_string()))?;
         self.times.render += t.elapsed().as_secs_f64();
-        Ok(images_of(frames, size))
+        Ok(frames)
     }
 
     /// Executes one action in the configured mode (sanitised as [`policy::action`] says).
@@ -402,7 +408,44 @@ impl Env {
     }
 }
 
-fn images_of(frames: Vec<crate::render::Frame>, size: u32) -> Vec<Image> {
+/// The box every action of `mode` lies in, gripper last (`[0, 1]`, open above 0.5): Franka's
+/// joint velocity limits and joint limits, the per-step bounds the controller clamps deltas to, and
+/// for `ee_pose` RLBench's scene bounds above the table (PerAct's, x -0.3..0.7, y -0.5..0.5 m) with
+/// a quaternion in `[-1, 1]`. Values outside are clamped by the controller, not rejected.
+pub fn action_bounds(mode: ActionMode) -> (Vec<f64>, Vec<f64>) {
+    use robots::action::{MAX_EE_ROTATION, MAX_EE_TRANSLATION, MAX_JOINT_DELTA};
+    let model = &robots::panda::Panda::shared().model;
+    let limits: Vec<robots::model::JointLimits> = robots::panda::ARM_JOINTS
+        .iter()
+        .map(|name| {
+            let id = model
+                .joint_id(name)
+                .expect("the built-in Panda has its arm joints");
+            model.joints[id].limits
+        })
+        .collect();
+    let (mut low, mut high): (Vec<f64>, Vec<f64>) = match mode {
+        ActionMode::JointVelocity => limits.iter().map(|l| (-l.velocity, l.velocity)).unzip(),
+        ActionMode::JointPosition => limits.iter().map(|l| (l.lower, l.upper)).unzip(),
+        ActionMode::JointPositionDelta => (vec![-MAX_JOINT_DELTA; 7], vec![MAX_JOINT_DELTA; 7]),
+        ActionMode::EeDelta => {
+            let high = [[MAX_EE_TRANSLATION; 3], [MAX_EE_ROTATION; 3]].concat();
+            (high.iter().map(|v| -v).collect(), high)
+        }
+        ActionMode::EePose => {
+            let top = tasks::placement::TABLE_TOP;
+            (
+                vec![-0.3, -0.5, top, -1.0, -1.0, -1.0, -1.0],
+                vec![0.7, 0.5, 1.6, 1.0, 1.0, 1.0, 1.0],
+            )
+        }
+    };
+    low.push(0.0);
+    high.push(1.0);
+    (low, high)
+}
+
+fn images_of(frames: Vec<Frame>, size: u32) -> Vec<Image> {
     frames
         .into_iter()
         .map(|f| Image {
@@ -417,6 +460,33 @@ fn images_of(frames: Vec<crate::render::Frame>, size: u32) -> Vec<Image> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn action_bounds_cover_every_mode_and_every_expert_keyframe() {
+        for mode in ActionMode::ALL {
+            let (low, high) = action_bounds(mode);
+            assert_eq!(
+                (low.len(), high.len()),
+                (mode.dim(), mode.dim()),
+                "{mode:?}"
+            );
+            assert!(low.iter().zip(&high).all(|(l, h)| l < h), "{mode:?}");
+        }
+        let (low, high) = action_bounds(ActionMode::EePose);
+        for task in tasks::all() {
+            for seed in 0..5 {
+                let episode = tasks::episode(task.as_ref(), 0, seed).unwrap();
+                for keyframe in &episode.expert {
+                    let action = keyframe.action();
+                    let inside = (0..8).all(|i| low[i] <= action[i] && action[i] <= high[i]);
+                    assert!(inside, "{} seed {seed}: {action:?}", task.name());
+                }
+            }
+        }
+        let (low, high) = action_bounds(ActionMode::JointPosition);
+        let start = robots::panda::RLBENCH_START;
+        assert!((0..7).all(|i| low[i] < start[i] && start[i] < high[i]));
+    }
 
     #[test]
     fn watching_an_action_sees_it_move_and_changes_nothing() {

@@ -1,7 +1,5 @@
 use std::process::ExitCode;
 
-use clap::Parser;
-
 fn main() -> ExitCode {
     // Without a session (XDG_RUNTIME_DIR unset, as on CI and servers), Mesa's Vulkan device-select
     // layer prints an error per Vulkan instance while probing Wayland; it only orders devices, which
@@ -24,15 +22,7 @@ fn main() -> ExitCode {
         // SAFETY: single-threaded here, at the top of main.
         unsafe { std::env::set_var("MESA_SHADER_CACHE_DISABLE", "true") };
     }
-    let cli = harness::cli::Cli::parse();
-    harness::logging::init(cli.verbose);
-    let code = match harness::cli::run(cli) {
-        Ok(()) => 0,
-        Err(failure) => {
-            eprintln!("error: {failure}");
-            failure.exit_code()
-        }
-    };
+    let code = harness::cli::main(std::env::args_os());
     exit_without_teardown(code)
 }
 

@@ -91,6 +91,31 @@ pub enum Command {
 
 pub use crate::run::args::RunArgs;
 
+/// The whole command for `args` (the program name first): parse, log, run, report. The exit code
+/// is returned, not taken: the binary and the Python package's `harness` script both end with it.
+pub fn main<I, T>(args: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<std::ffi::OsString> + Clone,
+{
+    let cli = match Cli::try_parse_from(args) {
+        Ok(cli) => cli,
+        Err(e) => {
+            // clap's own rendering: usage errors on stderr (exit 2), --help and --version on stdout.
+            let _ = e.print();
+            return if e.use_stderr() { 2 } else { 0 };
+        }
+    };
+    crate::logging::init(cli.verbose);
+    match run(cli) {
+        Ok(()) => 0,
+        Err(failure) => {
+            eprintln!("error: {failure}");
+            failure.exit_code()
+        }
+    }
+}
+
 pub fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Some(Command::Robot(command)) => robot::run(command),
