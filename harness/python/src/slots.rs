@@ -251,6 +251,8 @@ pub struct Slot {
     env: Env,
     seed: u64,
     steps: usize,
+    /// Why the episode cannot go on (a panic inside it), until the next reset.
+    failed: Option<String>,
 }
 
 impl Slot {
@@ -268,6 +270,7 @@ impl Slot {
             env: Env::new(spec.episode_config(), renderer),
             seed: 0,
             steps: 0,
+            failed: None,
         })
     }
 
@@ -310,26 +313,54 @@ impl Slot {
     }
 
     /// Resets or steps, then writes the observation. A task or simulation failure is reported,
-    /// not raised: the episode ends there and the others of the batch go on.
+    /// not raised: the episode ends there and the others of the batch go on. That includes a
+    /// panic inside the physics engine (rapier's solver panics on some non-finite states instead
+    /// of quarantining them): the episode is then over until the next reset.
     pub fn run(&mut self, command: Command<'_>, out: &mut ObservationOut<'_>) -> SlotReport {
-        let result = match command {
+        if let (Command::Step(_), Some(why)) = (command, &self.failed) {
+            let why = format!("the episode ended with an error ({why}); reset it");
+            return self.report(Some(why));
+        }
+        let outcome = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            self.run_unguarded(command, out)
+        }));
+        let error = match outcome {
+            Ok(result) => result.err().map(|e| e.to_string()),
+            Err(panic) => {
+                let message = panic
+                    .downcast_ref::<String>()
+                    .map(String::as_str)
+                    .or_else(|| panic.downcast_ref::<&str>().copied())
+                    .unwrap_or("no message");
+                let why = format!("simulation: the physics engine panicked ({message})");
+                self.failed = Some(why.clone());
+                Some(why)
+            }
+        };
+        if matches!(command, Command::Reset(_)) && error.is_none() {
+            self.failed = None;
+        }
+        self.report(error)
+    }
+
+    fn run_unguarded(
+        &mut self,
+        command: Command<'_>,
+        out: &mut ObservationOut<'_>,
+    ) -> Result<(), EnvError> {
+        match command {
             Command::Reset(seed) => {
                 self.seed = seed;
                 self.steps = 0;
                 self.env
-                    .reset(self.task.as_ref(), self.spec.variation, seed)
-                    .map(|_| ())
+                    .reset(self.task.as_ref(), self.spec.variation, seed)?;
             }
             Command::Step(action) => {
-                if let Err(e) = check_action(self.spec.action_mode, action) {
-                    Err(EnvError::Simulation(e))
-                } else {
-                    self.env.step(action).map(|o| self.steps = o.steps)
-                }
+                check_action(self.spec.action_mode, action).map_err(EnvError::Simulation)?;
+                self.steps = self.env.step(action)?.steps;
             }
-        };
-        let error = result.and_then(|()| self.write(out)).err();
-        self.report(error.map(|e| e.to_string()))
+        }
+        self.write(out)
     }
 
     fn write(&mut self, out: &mut ObservationOut<'_>) -> Result<(), EnvError> {

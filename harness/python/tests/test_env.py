@@ -198,3 +198,30 @@ def test_bad_actions_and_options_raise_and_leave_the_episode_usable():
     assert env.unwrapped.state_hash() == before
     env.step(env.unwrapped.expert_plan()[0])
     assert env.unwrapped.state_hash() != before
+
+
+def test_a_failing_simulation_ends_the_episode_and_never_escapes_as_a_panic():
+    # Full-range random joint velocities drive the arm into the table at its limits; rapier's
+    # solver can panic on the state that follows. Whatever happens, no exception (least of all
+    # a PanicException) escapes: an error ends its episode with `info["error"]`, and the next
+    # reset starts a good one.
+    env = gym.make("harness/CloseBox-v0", action_mode="joint_velocity", cameras=())
+    env.action_space.seed(0)
+    errors = 0
+    for seed in range(5):
+        env.reset(seed=seed)
+        terminated = truncated = False
+        while not (terminated or truncated):
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                _, _, terminated, truncated, info = env.step(env.action_space.sample())
+        if "error" in info:
+            errors += 1
+            assert terminated and not info["is_success"]
+            assert "simulation" in info["error"]
+            # Stepping on after the error says to reset (the world may be broken).
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore")
+                after = env.unwrapped.step(env.action_space.sample())
+            assert after[2] and "reset" in after[4]["error"]
+    print(f"{errors} of 5 episodes ended with a simulation error")
