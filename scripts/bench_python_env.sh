@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
-# Python throughput against the CLI's own loop and MuJoCo's Python loop, interleaved, ROUNDS rounds
-# on the same two cores; one JSON line per round.
+# Python throughput against the CLI's own loop and MuJoCo's Python loop, interleaved, ROUNDS rounds;
+# one JSON line per round. The single env, the CLI and MuJoCo run pinned to one core (the anchors'
+# protocol), the vector env on two.
 #   scripts/bench_python_env.sh PYTHON HARNESS_BIN [ROUNDS]
 # PYTHON has the package installed (`pip install ./harness/python`); mujoco is installed into it
 # for the anchor if missing, and MuJoCo Menagerie's Panda materialised as ../shared/anchors says.
@@ -13,14 +14,19 @@ M=${MENAGERIE:-${TMPDIR:-/tmp}/anchors-panda}
 "$PY" -c "import mujoco" 2>/dev/null || "$PY" -m pip install -q mujoco pillow
 t=$(mktemp -d)
 for i in $(seq 1 "$R"); do
-  taskset -c 0,1 "$PY" "$HERE/harness/python/benchmarks/bench_env.py" --threads 2 >"$t/py.json"
-  taskset -c 0,1 "$H" bench episode --task pick_and_place --episodes 2 --json 2>/dev/null >"$t/cli.json"
+  taskset -c 0 "$PY" "$HERE/harness/python/benchmarks/bench_env.py" --only single >"$t/py1.json"
+  taskset -c 0,1 "$PY" "$HERE/harness/python/benchmarks/bench_env.py" --only vector --threads 2 >"$t/pyn.json"
+  taskset -c 0 "$PY" "$HERE/harness/python/benchmarks/bench_env.py" --only single --cameras none --steps 400 >"$t/py1n.json"
+  taskset -c 0,1 "$PY" "$HERE/harness/python/benchmarks/bench_env.py" --only vector --threads 2 --cameras none --steps 800 >"$t/pynn.json"
+  taskset -c 0 "$H" bench episode --task pick_and_place --episodes 2 --json 2>/dev/null >"$t/cli.json"
   taskset -c 0 "$PY" "$ANCHORS/bench_mujoco.py" "$M" --gl egl --repeats 3 --sections control \
     --out "$t/mj.json" >/dev/null 2>&1
   "$PY" - "$t" <<'PY'
 import json, sys
 t = sys.argv[1]
-py = json.load(open(f"{t}/py.json")); cli = json.load(open(f"{t}/cli.json"))
+py = json.load(open(f"{t}/py1.json")); pyn = json.load(open(f"{t}/pyn.json"))
+cli = json.load(open(f"{t}/cli.json"))
+nocam1 = json.load(open(f"{t}/py1n.json")); nocamn = json.load(open(f"{t}/pynn.json"))
 mj = json.load(open(f"{t}/mj.json"))
 def find(d, key):
     if isinstance(d, dict):
@@ -33,12 +39,15 @@ def find(d, key):
 cli_rate = cli["tasks"][0]["actions_per_second"]
 print(json.dumps({
     "python_single_steps_per_s": py["single_env_steps_per_s"],
-    "python_vector_steps_per_s": py["vector_env_steps_per_s"],
-    "vector_env": py["vector_env"],
+    "python_vector_steps_per_s": pyn["vector_env_steps_per_s"],
+    "vector_env": pyn["vector_env"],
     "cli_actions_per_s": round(cli_rate, 1),
     "mujoco_python_control_steps_per_s_lean": round(find(mj, "control_steps_per_s_lean"), 1),
     "single_over_cli": round(py["single_env_steps_per_s"] / cli_rate, 2),
-    "vector_over_mujoco": round(py["vector_env_steps_per_s"] / find(mj, "control_steps_per_s_lean"), 2),
+    "single_over_mujoco": round(py["single_env_steps_per_s"] / find(mj, "control_steps_per_s_lean"), 2),
+    "vector_over_single": round(pyn["vector_env_steps_per_s"] / py["single_env_steps_per_s"], 2),
+    "no_cameras_single_steps_per_s": nocam1["single_env_steps_per_s"],
+    "no_cameras_vector_steps_per_s": nocamn["vector_env_steps_per_s"],
 }))
 PY
 done

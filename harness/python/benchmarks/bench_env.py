@@ -35,6 +35,7 @@ def main():
     ap.add_argument("--threads", type=int, default=2)
     ap.add_argument("--cameras", default="front,wrist")
     ap.add_argument("--image-size", type=int, default=128)
+    ap.add_argument("--only", choices=["single", "vector"], help="measure one of the two")
     args = ap.parse_args()
     kwargs = dict(action_mode="ee_delta", cameras=args.cameras, image_size=args.image_size)
     rng = np.random.default_rng(0)
@@ -52,9 +53,14 @@ def main():
         if terminated or truncated:
             env.reset()
 
-    single_step()  # warm-up (shader compilation)
-    single = args.steps / timed(single_step, args.steps)
+    single = None
+    if args.only != "vector":
+        single_step()  # warm-up (shader compilation)
+        single = round(args.steps / timed(single_step, args.steps), 1)
     env.close()
+    vector = None
+    if args.only == "single":
+        return report(args, single, vector)
 
     envs = gym.make_vec(
         harness.env_id(args.task), num_envs=args.num_envs, num_threads=args.threads, **kwargs
@@ -67,8 +73,12 @@ def main():
 
     vector_step()
     n = max(1, args.steps // args.num_envs)
-    vector = n * args.num_envs / timed(vector_step, n)
+    vector = round(n * args.num_envs / timed(vector_step, n), 1)
     envs.close()
+    report(args, single, vector)
+
+
+def report(args, single, vector):
     print(json.dumps({
         "what": "env steps per wall second from Python, cameras rendered every step",
         "task": args.task,
@@ -76,9 +86,9 @@ def main():
         "cameras": args.cameras,
         "image_size": args.image_size,
         "cpus": os.cpu_count(),
-        "single_env_steps_per_s": round(single, 1),
+        "single_env_steps_per_s": single,
         "vector_env": {"num_envs": args.num_envs, "threads": args.threads},
-        "vector_env_steps_per_s": round(vector, 1),
+        "vector_env_steps_per_s": vector,
     }))
 
 
