@@ -60,6 +60,17 @@ def test_the_vector_env_matches_single_envs_step_for_step(threads):
     envs.close()
 
 
+def test_a_reset_without_a_seed_continues_each_envs_generator():
+    envs = gym.make_vec("harness/CloseBox-v0", num_envs=2, cameras=())
+    singles = [gym.make("harness/CloseBox-v0", cameras=()) for _ in range(2)]
+    envs.reset(seed=5)
+    for i, env in enumerate(singles):
+        env.reset(seed=5 + i)
+    for _ in range(2):
+        _, infos = envs.reset()
+        assert list(infos["seed"]) == [env.reset()[1]["seed"] for env in singles]
+
+
 def test_vector_errors_name_the_argument():
     with pytest.raises(ValueError, match="num_envs"):
         harness.HarnessVectorEnv("close_box", num_envs=0)

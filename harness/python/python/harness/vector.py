@@ -69,7 +69,7 @@ class HarnessVectorEnv(gym.vector.VectorEnv):
         self.action_space = batch_space(self.single_action_space, num_envs)
         self.observation_space = batch_space(self.single_observation_space, num_envs)
         self._max_episode_steps = self._native.max_steps
-        self._generators = [seeding.np_random(None)[0] for _ in range(num_envs)]
+        self._generators = [None] * num_envs
         self._autoreset = np.zeros(num_envs, dtype=bool)
         self._started = False
         self.task_description = [""] * num_envs
@@ -91,7 +91,9 @@ class HarnessVectorEnv(gym.vector.VectorEnv):
         for i, s in enumerate(seeds):
             if s is not None and (isinstance(s, bool) or not isinstance(s, (int, np.integer)) or s < 0):
                 raise ValueError(f"seed: expected non-negative ints or None, got {s!r}")
-            self._generators[i], _ = seeding.np_random(None if s is None else int(s))
+            # As gymnasium's Env.reset: a seed reseeds the env's generator, no seed keeps it.
+            if s is not None or self._generators[i] is None:
+                self._generators[i], _ = seeding.np_random(None if s is None else int(s))
             episode_seeds.append(int(s) if s is not None else self._draw_seed(i))
         reports = self._buffers.run(self._native, episode_seeds, None)
         infos = {}
