@@ -58,29 +58,11 @@ fn bad(argument: &'static str, message: String) -> SpecError {
 }
 
 pub fn find_task(name: &str) -> Result<Box<dyn Task>, SpecError> {
-    tasks::find(name).ok_or_else(|| {
-        let names: Vec<&str> = tasks::all().iter().map(|t| t.name()).collect();
-        bad(
-            "task",
-            format!("unknown task '{name}'; the tasks are {}", names.join(", ")),
-        )
-    })
+    tasks::lookup(name).map_err(|e| bad("task", e))
 }
 
 pub fn parse_action_mode(name: &str) -> Result<ActionMode, SpecError> {
-    ActionMode::ALL
-        .into_iter()
-        .find(|m| m.name() == name)
-        .ok_or_else(|| {
-            let all: Vec<&str> = ActionMode::ALL.iter().map(|m| m.name()).collect();
-            bad(
-                "action_mode",
-                format!(
-                    "unknown action mode '{name}'; the modes are {}",
-                    all.join(", ")
-                ),
-            )
-        })
+    harness::run::config::parse_action_mode(name).map_err(|e| bad("action_mode", e.to_string()))
 }
 
 /// The cameras a task's scene has (RLBench's five, or front and wrist for the real tasks).
