@@ -448,28 +448,6 @@ impl Slots {
     }
 }
 
-/// Buffers for a batch's observations, laid out as the numpy arrays of the vector env.
-#[derive(Debug, Clone, Default, PartialEq)]
-pub struct Buffers {
-    pub agent_pos: Vec<f64>,
-    pub rgb: Vec<Vec<u8>>,
-    pub depth: Vec<Vec<f32>>,
-    pub segmentation: Vec<Vec<i32>>,
-}
-
-impl Buffers {
-    pub fn new(spec: &Spec, count: usize) -> Buffers {
-        let cameras = spec.cameras.len();
-        let pixels = spec.pixels() * count;
-        Buffers {
-            agent_pos: vec![0.0; AGENT_POS_DIM * count],
-            rgb: vec![vec![0; 3 * pixels]; cameras],
-            depth: vec![vec![0.0; pixels]; if spec.depth { cameras } else { 0 }],
-            segmentation: vec![vec![0; pixels]; if spec.segmentation { cameras } else { 0 }],
-        }
-    }
-}
-
 /// Splits batch-major buffers (episode first) into one [`ObservationOut`] per episode.
 pub fn split_outputs<'a>(
     spec: &Spec,

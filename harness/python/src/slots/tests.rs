@@ -1,5 +1,27 @@
 use super::*;
 
+/// Owned buffers for a batch's observations, laid out as the vector env's numpy arrays are.
+#[derive(Debug, Clone, Default, PartialEq)]
+struct Buffers {
+    pub agent_pos: Vec<f64>,
+    pub rgb: Vec<Vec<u8>>,
+    pub depth: Vec<Vec<f32>>,
+    pub segmentation: Vec<Vec<i32>>,
+}
+
+impl Buffers {
+    fn new(spec: &Spec, count: usize) -> Buffers {
+        let cameras = spec.cameras.len();
+        let pixels = spec.pixels() * count;
+        Buffers {
+            agent_pos: vec![0.0; AGENT_POS_DIM * count],
+            rgb: vec![vec![0; 3 * pixels]; cameras],
+            depth: vec![vec![0.0; pixels]; if spec.depth { cameras } else { 0 }],
+            segmentation: vec![vec![0; pixels]; if spec.segmentation { cameras } else { 0 }],
+        }
+    }
+}
+
 fn request(task: &str) -> SpecRequest {
     SpecRequest {
         task: task.to_string(),
