@@ -46,6 +46,8 @@ pub struct EpisodeConfig {
     pub continue_after_success: bool,
     /// Render the cameras even for a policy that reads no images (to time the whole loop).
     pub force_render: bool,
+    /// Visual perturbations of every episode's scene, drawn from the episode's seed.
+    pub perturbations: crate::perturb::Perturbations,
 }
 
 impl EpisodeConfig {
@@ -61,6 +63,7 @@ impl EpisodeConfig {
             sim: SimConfig::default(),
             continue_after_success: false,
             force_render: false,
+            perturbations: Default::default(),
         }
     }
 }
@@ -191,6 +194,15 @@ impl Env {
     ) -> Result<(), EnvError> {
         self.active = None;
         self.times = PartTimes::default();
+        let mut episode = episode;
+        // The appearance's rig first, so that camera jitter moves the cameras this look renders.
+        if let Some(renderer) = &self.renderer {
+            let appearance = renderer.options().appearance;
+            episode.scene.cameras = appearance.cameras(&episode.scene.cameras);
+        }
+        self.config
+            .perturbations
+            .apply(&mut episode.scene, start.seed);
         let t = Instant::now();
         let world = start_world(&episode, self.config.sim.clone())
             .map_err(|e| EnvError::Simulation(e.to_string()))?;

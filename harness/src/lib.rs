@@ -19,6 +19,7 @@ pub mod cli;
 pub mod engine;
 pub mod failure;
 pub mod logging;
+pub mod perturb;
 pub mod recording;
 pub mod render;
 pub mod rollout;

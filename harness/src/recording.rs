@@ -388,6 +388,7 @@ fn recording_metadata(
         ("action_mode", config.action_mode.name().to_string()),
         ("grasp", config.sim.grasp.name().to_string()),
         ("max_steps", config.max_steps.to_string()),
+        ("perturbation", config.perturbations.to_string()),
         ("success_once", result.success_once.to_string()),
         ("success_at_end", result.success_at_end.to_string()),
         ("status", result.status.name().to_string()),

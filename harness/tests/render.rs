@@ -5,7 +5,7 @@
 //! the tests use whichever of the two open and say so when none does. `UPDATE_GOLDEN=1` rewrites the
 //! golden images from the GL backend.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use harness::render::{self, CameraRequest, Frame, Outputs, Renderer};
 use harness::sim::world::SCENE_SEGMENT_BASE;
@@ -16,43 +16,8 @@ use tasks::{Body, BodyKind, CameraSpec, WorldView};
 
 const SIZE: u32 = 128;
 
-fn backends() -> Vec<(&'static str, wgpu::Backends)> {
-    let all = [
-        ("gl", wgpu::Backends::GL),
-        ("vulkan", wgpu::Backends::VULKAN),
-    ];
-    match std::env::var("HARNESS_RENDER_BACKENDS") {
-        Ok(list) => {
-            let wanted: Vec<&str> = list.split(',').map(str::trim).collect();
-            all.into_iter()
-                .filter(|(name, _)| wanted.contains(name))
-                .collect()
-        }
-        Err(_) => all
-            .into_iter()
-            .filter(|(name, b)| {
-                let ok = render::gpu::open(Some(*b)).is_ok();
-                if !ok {
-                    eprintln!(
-                        "render tests: backend {name} unavailable here, skipped (CI requires it)"
-                    );
-                }
-                ok
-            })
-            .collect(),
-    }
-}
-
-/// `WGPU_BACKEND` would override the backend a test asks for; the tests choose it themselves.
-fn open(backend: wgpu::Backends) -> Renderer {
-    assert!(
-        std::env::var("WGPU_BACKEND").is_err(),
-        "unset WGPU_BACKEND for the render tests; HARNESS_RENDER_BACKENDS picks them"
-    );
-    Renderer::new(
-        render::gpu::open(Some(backend)).expect("backend required by HARNESS_RENDER_BACKENDS"),
-    )
-}
+mod common;
+use common::{backends, compare, golden_path, open, open_with};
 
 fn render_one(renderer: &mut Renderer, world: &World, camera: &str, outputs: Outputs) -> Frame {
     renderer.load(world).unwrap();
@@ -62,47 +27,6 @@ fn render_one(renderer: &mut Renderer, world: &World, camera: &str, outputs: Out
         height: SIZE,
     }];
     renderer.render(world, &request, outputs).unwrap().remove(0)
-}
-
-fn golden_path(name: &str) -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/golden")
-        .join(format!("{name}.png"))
-}
-
-/// Why two images differ beyond driver noise, or `None` when they match: at most 1% of pixels may
-/// differ by more than 24 levels in a channel, and the mean difference must stay under 2 levels.
-fn compare(got: &[u8], want: &[u8]) -> Option<String> {
-    if got.len() != want.len() {
-        return Some(format!(
-            "sizes differ: {} vs {} bytes",
-            got.len(),
-            want.len()
-        ));
-    }
-    let pixels = got.len() / 3;
-    let mut far = 0;
-    let mut total = 0u64;
-    for (a, b) in got.chunks_exact(3).zip(want.chunks_exact(3)) {
-        let d = (0..3)
-            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs())
-            .max()
-            .unwrap();
-        total += (0..3)
-            .map(|c| (a[c] as i32 - b[c] as i32).unsigned_abs() as u64)
-            .sum::<u64>();
-        if d > 24 {
-            far += 1;
-        }
-    }
-    let mean = total as f64 / (pixels * 3) as f64;
-    if far * 100 > pixels || mean > 2.0 {
-        Some(format!(
-            "{far} of {pixels} pixels differ by more than 24 levels; mean difference {mean:.2}"
-        ))
-    } else {
-        None
-    }
 }
 
 fn golden_scenes() -> Vec<(&'static str, tasks::Scene, &'static str)> {
@@ -403,8 +327,9 @@ fn shadows_and_msaa_change_the_image_but_not_depth_or_segmentation() {
         let options = render::RenderOptions {
             msaa: true,
             shadows: true,
+            ..render::RenderOptions::legacy()
         };
-        let mut fancy = Renderer::with_options(render::gpu::open(Some(backend)).unwrap(), options);
+        let mut fancy = open_with(backend, options);
         let rich = render_one(&mut fancy, &world, "front", Outputs::ALL);
         let (a, b) = (plain.rgb.as_ref().unwrap(), rich.rgb.as_ref().unwrap());
         // Shadows only darken: the table under the arm and the cubes' far sides lose light.
@@ -471,6 +396,7 @@ fn wiped_marks_disappear_from_the_rendered_board() {
             sim: SimConfig::default(),
             continue_after_success: false,
             force_render: false,
+            perturbations: Default::default(),
         };
         let start = harness::engine::episode_start(task.as_ref(), 0, 0, &episode, &config);
         let mut expert = policy::expert::Expert::new();
@@ -566,6 +492,7 @@ fn the_episode_loop_hands_a_vision_policy_its_cameras_every_step() {
         sim: SimConfig::default(),
         continue_after_success: false,
         force_render: false,
+        perturbations: Default::default(),
     };
     let start = harness::engine::episode_start(task.as_ref(), 0, 1, &episode, &config);
     for (backend_name, backend) in backends() {

@@ -63,7 +63,15 @@ pub struct Manifest {
     /// none).
     #[serde(default)]
     pub intermediate_every: usize,
+    /// The renderer's appearance (`rlbench` or `legacy`); datasets from before it was recorded
+    /// were rendered with the legacy look.
+    #[serde(default = "legacy_appearance")]
+    pub appearance: String,
     pub episodes: Vec<DemoEpisode>,
+}
+
+fn legacy_appearance() -> String {
+    "legacy".to_string()
 }
 
 /// One line of `steps.jsonl`.

@@ -6,6 +6,7 @@
 //! - [`stats`]: Wilson score intervals, mean and standard deviation, medians;
 //! - [`compare`]: two runs compared per task with verdicts;
 //! - [`paired`]: exact McNemar and Fisher tests and Holm's correction, for comparing runs;
+//! - [`robustness`]: a policy's runs under perturbations against its unperturbed run;
 //! - [`summary`]: per task and overall rates, intervals, per-run means, speed medians;
 //! - [`mcap_log`]: one episode as an MCAP file for Foxglove.
 
@@ -16,6 +17,7 @@ mod mcap_schemas;
 pub mod paired;
 pub mod png;
 pub mod record;
+pub mod robustness;
 pub mod stats;
 pub mod summary;
 

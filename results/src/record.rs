@@ -73,6 +73,9 @@ pub struct EpisodeRecord {
     /// latent's age, random weights, the intervention. Empty for policies with nothing to say.
     #[serde(default)]
     pub policy_notes: String,
+    /// The run's visual perturbations (`factor=level,...`; empty: none), drawn from `seed`.
+    #[serde(default)]
+    pub perturbation: String,
     /// Simulated seconds of the episode (after the scene settled).
     pub sim_time_s: f64,
     // Timing: wall-clock figures of this machine, the only columns that differ between equal runs.

@@ -2,6 +2,7 @@
 //! counts and intervals, and run comparison on paired seeds.
 
 use results::compare::{compare, CompareOptions};
+use results::robustness::robustness;
 use results::{EpisodeRecord, Status, Summary};
 
 fn record(task: &str, trial: usize, success: bool) -> EpisodeRecord {
@@ -28,6 +29,7 @@ fn record(task: &str, trial: usize, success: bool) -> EpisodeRecord {
         recording: String::new(),
         video: String::new(),
         policy_notes: String::new(),
+        perturbation: String::new(),
         sim_time_s: 3.0,
         wall_time_s: 0.5,
         policy_hz: f64::NAN,
@@ -141,4 +143,58 @@ fn the_table_prints_no_rate_for_a_policy_that_takes_no_time() {
         table.lines().last().unwrap().trim_end().ends_with('-'),
         "{table}"
     );
+}
+
+fn records(outcomes: &[bool]) -> Vec<EpisodeRecord> {
+    outcomes
+        .iter()
+        .enumerate()
+        .map(|(trial, &success)| record("close_box", trial, success))
+        .collect()
+}
+
+#[test]
+fn robustness_pairs_conditions_by_episode_and_holm_spans_them() {
+    let base = records(&[true; 10]);
+    let mut broken = vec![false; 10];
+    broken[0] = true;
+    let perturbed = vec![
+        ("light_color=1".to_string(), records(&[true; 10])),
+        ("distractors=1".to_string(), records(&broken)),
+    ];
+    let r = robustness(&base, &perturbed, 0.05).unwrap();
+    assert_eq!(r.rows.len(), 3);
+    assert_eq!((r.rows[0].successes, r.rows[0].n), (10, 10));
+    assert!(r.rows[0].p_value.is_nan());
+    let light = &r.rows[1];
+    assert_eq!((light.pass_to_fail, light.fail_to_pass), (0, 0));
+    assert_eq!(light.p_holm, 1.0);
+    let distractors = &r.rows[2];
+    assert_eq!((distractors.pass_to_fail, distractors.fail_to_pass), (9, 0));
+    assert!((distractors.p_value - 2.0 / 512.0).abs() < 1e-12);
+    // Holm over two conditions: the smallest p doubled.
+    assert!((distractors.p_holm - 4.0 / 512.0).abs() < 1e-12);
+    assert!(distractors.significant && !light.significant);
+    assert!((distractors.change + 0.9).abs() < 1e-12);
+    assert_eq!(r.tasks[0].successes, vec![10, 10, 1]);
+    let table = r.to_markdown();
+    assert!(table.contains("| distractors=1 | 1/10 (10%)"), "{table}");
+    assert!(table.contains("-90 pts"), "{table}");
+    assert_eq!(r.to_csv().lines().count(), 4);
+    let svg = r.to_svg("expert");
+    assert_eq!(svg.matches("<rect x=").count(), 3);
+    assert!(svg.contains("#c0392b"));
+}
+
+#[test]
+fn robustness_refuses_runs_on_other_episodes_or_seeds() {
+    let base = records(&[true; 4]);
+    let short = vec![("camera_pose=1".to_string(), records(&[true; 3]))];
+    let error = robustness(&base, &short, 0.05).unwrap_err();
+    assert!(error.contains("camera_pose=1"), "{error}");
+    let mut reseeded = records(&[true; 4]);
+    reseeded[2].seed = 7;
+    let error = robustness(&base, &[("x=1".to_string(), reseeded)], 0.05).unwrap_err();
+    assert!(error.contains("seed 7"), "{error}");
+    assert!(robustness(&[], &[], 0.05).is_err());
 }

@@ -8,14 +8,17 @@
 //! - [`rlbench`]: the RLBench tasks of the MinD paper; [`real`]: its real-world Franka tasks. A new
 //!   task is one file in one of them.
 
+pub mod cameras;
 pub mod conditions;
 pub mod placement;
 pub mod real;
 pub mod rlbench;
+pub mod room;
 pub mod scene;
 pub mod task;
 pub mod view;
 
+pub use cameras::{legacy_camera, rlbench_cameras, wrist_camera};
 pub use conditions::Condition;
 pub use scene::*;
 pub use task::{episode, Episode, Keyframe, Suite, Task};

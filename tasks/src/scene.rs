@@ -15,6 +15,52 @@ pub struct Scene {
     pub cameras: Vec<CameraSpec>,
     /// Marks a wiper body removes (wipe_whiteboard's marker strokes).
     pub marks: Vec<Marks>,
+    /// Seen by the cameras, never simulated: the room, the table's legs. The `legacy` appearance
+    /// leaves them out.
+    pub decor: Vec<Body>,
+    pub light: Light,
+}
+
+/// The main light: directional, from above. RLBench's light placement is in its unpublished
+/// `task_design.ttt`; the default is this project's estimate (from above, behind the front camera's
+/// right shoulder), the light every render used before perturbations existed.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Light {
+    /// The direction the light travels (world, need not be unit length).
+    pub direction: [f64; 3],
+    /// Scales the direct and ambient light (1 = the default brightness).
+    pub intensity: f64,
+    /// Linear RGB of the light (the legacy appearance draws it white).
+    pub color: [f32; 3],
+}
+
+impl Default for Light {
+    fn default() -> Light {
+        Light {
+            direction: [-0.35, 0.25, -1.0],
+            intensity: 1.0,
+            color: [1.0, 0.98, 0.95],
+        }
+    }
+}
+
+/// How a surface reflects light. The renderer draws each with a procedural pattern of its own
+/// (nothing is read from image files) and a specular highlight of its own strength.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Material {
+    /// Diffuse with a soft highlight: most objects.
+    #[default]
+    Plastic,
+    /// Wood grain and planks along the body's x axis (the table).
+    Wood,
+    /// A strong, tight highlight (handles, the charger's prongs).
+    Metal,
+    /// Smooth paint with a highlight (the robot's links, walls of appliances).
+    Paint,
+    /// No highlight, a fine grain (floor tiles, walls, cloth).
+    Matte,
+    /// Large square tiles (the floor).
+    Tiles,
 }
 
 /// Marks drawn on a surface body as square cells; a cell is removed once the wiper's wiping face
@@ -86,56 +132,6 @@ impl CameraSpec {
     }
 }
 
-/// RLBench's five cameras for a table top at `table_z`. The wrist camera is decoded from RLBench's
-/// Panda (`cam_wrist`: tip (-0.050, 0.002, -0.092), 60 degrees). The front camera follows the values
-/// seen in third-party code (position (1.35, 0, 1.58), 40 degrees). RLBench's `task_design.ttt`, which
-/// places the shoulder and overhead cameras, is not public: those poses are this project's estimate
-/// (over each shoulder and above the workspace, looking at the workspace centre).
-pub fn rlbench_cameras(table_z: f64) -> Vec<CameraSpec> {
-    let centre = Point3::new(0.25, 0.0, table_z);
-    let lift = table_z - 0.752;
-    let deg = std::f64::consts::PI / 180.0;
-    vec![
-        CameraSpec::looking_at(
-            "front",
-            Point3::new(1.35, 0.0, 1.58 + lift),
-            centre,
-            40.0 * deg,
-        ),
-        CameraSpec::looking_at(
-            "overhead",
-            Point3::new(0.25, 0.0, 2.2 + lift),
-            centre,
-            40.0 * deg,
-        ),
-        CameraSpec::looking_at(
-            "left_shoulder",
-            Point3::new(-0.2, 0.45, 1.75 + lift),
-            centre,
-            40.0 * deg,
-        ),
-        CameraSpec::looking_at(
-            "right_shoulder",
-            Point3::new(-0.2, -0.45, 1.75 + lift),
-            centre,
-            40.0 * deg,
-        ),
-        wrist_camera(),
-    ]
-}
-
-/// RLBench's `cam_wrist` on the TCP, looking along the approach direction.
-pub fn wrist_camera() -> CameraSpec {
-    CameraSpec {
-        name: "wrist".to_string(),
-        mount: CameraMount::RobotLink("panda_hand_tcp".to_string()),
-        pose: Isometry3::translation(-0.050, 0.002, -0.092),
-        fov_y: 60.0_f64.to_radians(),
-        near: 0.01,
-        far: 10.0,
-    }
-}
-
 /// Where the Franka Panda stands and how it starts.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RobotPlacement {
@@ -172,6 +168,7 @@ pub struct Body {
     pub restitution: f64,
     /// Linear RGBA in 0..=1, for rendering.
     pub color: [f32; 4],
+    pub material: Material,
     /// Whether the gripper's `attach` grasp may hold it (RLBench's registered graspables).
     pub graspable: bool,
     /// Whether it collides at all; RLBench's non-respondable shapes (e.g. put_rubbish_in_bin's
@@ -318,6 +315,7 @@ impl Body {
             friction: 0.5,
             restitution: 0.0,
             color: [0.6, 0.6, 0.6, 1.0],
+            material: Material::Plastic,
             graspable: false,
             collides: true,
         }
@@ -349,6 +347,11 @@ impl Body {
 
     pub fn with_color(mut self, color: [f32; 4]) -> Body {
         self.color = color;
+        self
+    }
+
+    pub fn with_material(mut self, material: Material) -> Body {
+        self.material = material;
         self
     }
 

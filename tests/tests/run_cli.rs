@@ -444,3 +444,39 @@ fn an_unwritable_out_is_an_io_failure_with_exit_3() {
     assert!(err.contains("/proc/harness-no-such-dir/run"), "{err}");
     assert!(!err.contains("panicked"), "{err}");
 }
+
+#[test]
+fn perturbed_runs_record_their_factors_and_keep_the_experts_outcomes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (plain, perturbed) = (path(&tmp, "plain"), path(&tmp, "perturbed"));
+    small_run(&plain, &[]);
+    small_run(
+        &perturbed,
+        &["--perturb", "distractors,light_direction=0.5"],
+    );
+    let (a, b) = (outcomes(&plain), outcomes(&perturbed));
+    assert_eq!(a.len(), b.len());
+    for (x, y) in a.iter().zip(&b) {
+        assert_eq!(x.perturbation, "");
+        assert_eq!(y.perturbation, "light_direction=0.5,distractors=1");
+        assert_eq!(
+            (x.seed, x.success_once, x.steps),
+            (y.seed, y.success_once, y.steps)
+        );
+    }
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(perturbed.join("run.json")).unwrap())
+            .unwrap();
+    assert_eq!(
+        run["config"]["perturb"],
+        "light_direction=0.5,distractors=1"
+    );
+    assert_eq!(run["config"]["appearance"], "rlbench");
+    let bad = harness(&["--task", "close_box", "--perturb", "fog"]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(
+        stderr(&bad).contains("unknown factor 'fog'"),
+        "{}",
+        stderr(&bad)
+    );
+}

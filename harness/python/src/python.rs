@@ -48,8 +48,8 @@ fn report_dict<'py>(py: Python<'py>, r: SlotReport) -> PyResult<Bound<'py, PyDic
 impl NativeEnvs {
     #[new]
     #[pyo3(signature = (task, count = 1, threads = 1, variation = 0, action_mode = None,
-        cameras = None, image_size = None, grasp = None, depth = false, segmentation = false,
-        max_steps = None))]
+        cameras = None, image_size = None, grasp = None, appearance = None, perturb = None,
+        depth = false, segmentation = false, max_steps = None))]
     #[allow(clippy::too_many_arguments)]
     fn new(
         py: Python<'_>,
@@ -61,6 +61,8 @@ impl NativeEnvs {
         cameras: Option<Vec<String>>,
         image_size: Option<u32>,
         grasp: Option<String>,
+        appearance: Option<String>,
+        perturb: Option<String>,
         depth: bool,
         segmentation: bool,
         max_steps: Option<usize>,
@@ -78,6 +80,8 @@ impl NativeEnvs {
             cameras,
             image_size,
             grasp,
+            appearance,
+            perturb,
             depth,
             segmentation,
             max_steps,
@@ -125,6 +129,16 @@ impl NativeEnvs {
     #[getter]
     fn grasp(&self) -> String {
         self.lock().spec.grasp.name().to_string()
+    }
+
+    #[getter]
+    fn appearance(&self) -> String {
+        self.lock().spec.appearance.name().to_string()
+    }
+
+    #[getter]
+    fn perturb(&self) -> String {
+        self.lock().spec.perturbations.to_string()
     }
 
     #[getter]

@@ -4,7 +4,7 @@
 //! `gym.make` and `gym.make_vec` share every line of the stepping code.
 
 use harness::engine::{Env, EnvError, EpisodeConfig};
-use harness::render::{Outputs, Renderer};
+use harness::render::{Appearance, Outputs, Renderer};
 use harness::sim::{GraspMode, SimConfig};
 use robots::ActionMode;
 use tasks::Task;
@@ -21,6 +21,8 @@ pub struct Spec {
     pub cameras: Vec<String>,
     pub image_size: u32,
     pub grasp: GraspMode,
+    pub appearance: Appearance,
+    pub perturbations: harness::perturb::Perturbations,
     pub depth: bool,
     pub segmentation: bool,
     pub max_steps: usize,
@@ -35,6 +37,8 @@ pub struct SpecRequest {
     pub cameras: Option<Vec<String>>,
     pub image_size: Option<u32>,
     pub grasp: Option<String>,
+    pub appearance: Option<String>,
+    pub perturb: Option<String>,
     pub depth: bool,
     pub segmentation: bool,
     pub max_steps: Option<usize>,
@@ -134,6 +138,12 @@ impl SpecRequest {
         }
         let grasp = GraspMode::parse(self.grasp.as_deref().unwrap_or("attach"))
             .map_err(|e| bad("grasp", e))?;
+        let appearance =
+            harness::run::config::parse_appearance(self.appearance.as_deref().unwrap_or("rlbench"))
+                .map_err(|e| bad("appearance", e.to_string()))?;
+        let perturbations =
+            harness::perturb::Perturbations::parse(self.perturb.as_deref().unwrap_or(""))
+                .map_err(|e| bad("perturb", e))?;
         if (self.depth || self.segmentation) && cameras.is_empty() {
             let what = if self.depth { "depth" } else { "segmentation" };
             return Err(bad(what, "needs at least one camera".to_string()));
@@ -150,6 +160,8 @@ impl SpecRequest {
             cameras,
             image_size,
             grasp,
+            appearance,
+            perturbations,
             depth: self.depth,
             segmentation: self.segmentation,
             max_steps,
@@ -172,6 +184,7 @@ impl Spec {
             },
             continue_after_success: true,
             force_render: false,
+            perturbations: self.perturbations.clone(),
         }
     }
 
@@ -244,7 +257,10 @@ impl Slot {
             None
         } else {
             let gpu = harness::render::gpu::open(None).map_err(|e| e.to_string())?;
-            Some(Renderer::new(gpu))
+            Some(Renderer::with_options(
+                gpu,
+                harness::render::RenderOptions::for_appearance(spec.appearance),
+            ))
         };
         Ok(Slot {
             task: find_task(spec.task).map_err(|e| e.to_string())?,

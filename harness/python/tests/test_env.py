@@ -139,6 +139,25 @@ def test_render_returns_the_cameras_side_by_side():
     assert frame.shape == (40, 80, 3) and frame.dtype == np.uint8
 
 
+def test_the_appearance_and_perturbations_change_the_images_and_nothing_else():
+    frames, states = {}, {}
+    for name, kwargs in [
+        ("rlbench", dict(appearance="rlbench")),
+        ("legacy", dict(appearance="legacy")),
+        ("perturbed", dict(perturb="light_color,distractors")),
+        ("perturbed again", dict(perturb="distractors, light_color=1")),
+    ]:
+        env = harness.HarnessEnv("close_box", image_size=48, **kwargs)
+        observation, _ = env.reset(seed=4)
+        frames[name] = observation["pixels"]["front"]
+        states[name] = observation["agent_pos"]
+    assert not np.array_equal(frames["rlbench"], frames["legacy"])
+    assert not np.array_equal(frames["rlbench"], frames["perturbed"])
+    np.testing.assert_array_equal(frames["perturbed"], frames["perturbed again"])
+    for name in states:
+        np.testing.assert_array_equal(states[name], states["rlbench"])
+
+
 @pytest.mark.parametrize(
     "kwargs, error, words",
     [
@@ -150,6 +169,9 @@ def test_render_returns_the_cameras_side_by_side():
         (dict(task="close_box", variation=7), ValueError, ["variation"]),
         (dict(task="close_box", variation=-1), ValueError, ["variation"]),
         (dict(task="close_box", grasp="glue"), ValueError, ["grasp", "attach"]),
+        (dict(task="close_box", appearance="photoreal"), ValueError, ["appearance", "rlbench"]),
+        (dict(task="close_box", appearance=1), TypeError, ["appearance"]),
+        (dict(task="close_box", perturb="fog"), ValueError, ["perturb", "fog", "light_color"]),
         (dict(task="close_box", reward="dense"), ValueError, ["reward", "sparse"]),
         (dict(task="close_box", render_mode="human"), ValueError, ["render_mode"]),
         (dict(task="close_box", max_steps=0), ValueError, ["max_steps"]),

@@ -1,12 +1,12 @@
-//! `harness bench render`: renders per second of the anchor scene's cameras, and control steps
-//! with one render each.
+//! `harness bench render`: renders per second of a scene's cameras (the anchor scene's, or a
+//! task's), and control steps with one render each.
 
 use policy::ActionMode;
 use serde::Serialize;
 
 use super::{q_target, timed, Spread};
 use crate::render::{self, CameraRequest, Outputs, RenderOptions, Renderer};
-use crate::sim::{scenes, SimConfig, World};
+use crate::sim::{SimConfig, World};
 
 #[derive(Debug, Serialize)]
 pub struct RenderBenchResult {
@@ -14,6 +14,7 @@ pub struct RenderBenchResult {
     pub image_size: u32,
     pub msaa: bool,
     pub shadows: bool,
+    pub appearance: render::Appearance,
     /// Front camera, RGB only, read back to the CPU.
     pub front_rgb_renders_per_s: Spread,
     /// Front and wrist cameras in one call, RGB only: calls per second.
@@ -28,6 +29,7 @@ pub struct RenderBenchResult {
 
 /// `repeats` timed runs of `seconds` each, at `size` x `size` with `options`.
 pub fn measure(
+    scene: &tasks::Scene,
     repeats: usize,
     seconds: f64,
     size: u32,
@@ -37,7 +39,8 @@ pub fn measure(
         physics_hz: 500.0,
         ..SimConfig::default()
     };
-    let mut world = World::new(&scenes::anchor_scene(), anchor).map_err(|e| e.to_string())?;
+    let mut world = World::new(scene, anchor).map_err(|e| e.to_string())?;
+    world.cameras = options.appearance.cameras(&world.cameras);
     let gpu = render::gpu::open(None).map_err(|e| e.to_string())?;
     let mut renderer = Renderer::with_options(gpu, options);
     renderer.load(&world).map_err(|e| e.to_string())?;
@@ -92,6 +95,7 @@ pub fn measure(
         image_size: size,
         msaa: options.msaa,
         shadows: options.shadows,
+        appearance: options.appearance,
         front_rgb_renders_per_s: Spread::of(one),
         front_and_wrist_renders_per_s: Spread::of(two),
         front_rgb_depth_segmentation_renders_per_s: Spread::of(all),

@@ -36,6 +36,9 @@ pub struct CollectArgs {
     pub cameras: String,
     #[arg(long, default_value_t = 128)]
     pub image_size: u32,
+    /// rlbench (RLBench's camera rig, room, materials, shadows) or legacy (the look before them).
+    #[arg(long, default_value = "rlbench")]
+    pub appearance: String,
     /// Also save the robot and the cameras every N control periods (of 0.05 s) during each
     /// keyframe's motion, for keyframe augmentation in `harness train` (ARM's and PerAct's recipe);
     /// 0: keyframes only. Only for `ee_pose`, where one action is a whole motion; the dense
@@ -54,6 +57,7 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         action_mode: args.action_mode.clone(),
         cameras: Some(args.cameras.clone()),
         image_size: Some(args.image_size),
+        appearance: Some(args.appearance.clone()),
         seed: Some(args.seed),
         ..Default::default()
     })?;
@@ -68,6 +72,7 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         control_dt: sim.control_dt(),
         harness_version: env!("CARGO_PKG_VERSION").into(),
         intermediate_every: args.intermediate_every,
+        appearance: config.appearance.name().to_string(),
         episodes: Vec::new(),
     };
     let gpu = crate::render::gpu::open(None).map_err(|e| {
@@ -77,7 +82,10 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
     })?;
     let mut env = Env::new(
         EpisodeConfig::for_task(tasks::all()[0].as_ref(), None),
-        Some(crate::render::Renderer::new(gpu)),
+        Some(crate::render::Renderer::with_options(
+            gpu,
+            crate::render::RenderOptions::for_appearance(config.appearance),
+        )),
     );
     let mut expert = policy::expert::Expert::new();
     for name in tasks {

@@ -12,6 +12,7 @@ pub mod render;
 pub mod replay;
 pub mod report;
 pub mod robot;
+pub mod robustness;
 pub mod run;
 pub mod serve;
 pub mod train;
@@ -80,6 +81,10 @@ pub enum Command {
     /// The nightly regression job: re-run a committed baseline's experiment, compare, write the
     /// comparison and a Bencher (BMF) file; exit 1 on a regression. --update writes a baseline.
     Nightly(nightly::NightlyArgs),
+    /// One policy under every perturbation factor at stated levels, on the same seeds as an
+    /// unperturbed run: success per factor with exact paired McNemar and Holm across factors, a
+    /// table and a plot.
+    Robustness(Box<robustness::RobustnessArgs>),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(merge::MergeArgs),
     /// What an MCAP recording holds; with --verify, re-run it and check every step's state hash.
@@ -141,6 +146,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
             )),
             false => Ok(()),
         },
+        Some(Command::Robustness(args)) => robustness::robustness(*args),
         Some(Command::Replay(args)) => replay::replay(args),
         Some(Command::Report(args)) => report::report(args),
         None => run::run(cli.run),

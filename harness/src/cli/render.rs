@@ -45,6 +45,10 @@ pub struct RenderArgs {
     /// The task variation (with --task): its index or name (`harness list` shows them).
     #[arg(long, default_value = "0")]
     pub variation: String,
+    /// Visual perturbations of the task's scene, as on runs (`FACTOR[=LEVEL],...`), drawn from
+    /// --seed.
+    #[arg(long, requires = "task")]
+    pub perturb: Option<String>,
     /// A built-in scene to render instead of a task.
     #[arg(long, value_enum, default_value = "anchor")]
     pub scene: BuiltinScene,
@@ -62,23 +66,43 @@ pub struct RenderArgs {
     pub quality: QualityArgs,
 }
 
-/// Image quality; both off by default (the lean setting the benchmarks quote).
+/// The look and image quality; by default what runs render (RLBench's appearance with shadows,
+/// no MSAA).
 #[derive(Debug, Args)]
 pub struct QualityArgs {
+    /// RLBench's camera rig, room and materials, or the flat look from before them (`legacy`).
+    #[arg(long, value_enum, default_value_t = render::Appearance::Rlbench)]
+    pub appearance: render::Appearance,
     /// 4x multisampled RGB.
     #[arg(long)]
     pub msaa: bool,
-    /// A shadow map for the directional light.
-    #[arg(long)]
+    /// A shadow map for the directional light (on by default with `--appearance rlbench`).
+    #[arg(long, conflicts_with = "no_shadows")]
     pub shadows: bool,
+    /// No shadow map.
+    #[arg(long)]
+    pub no_shadows: bool,
 }
 
 impl QualityArgs {
     pub fn options(&self) -> render::RenderOptions {
+        let default = render::RenderOptions::for_appearance(self.appearance);
         render::RenderOptions {
             msaa: self.msaa,
-            shadows: self.shadows,
+            shadows: (default.shadows || self.shadows) && !self.no_shadows,
+            appearance: self.appearance,
         }
+    }
+
+    /// The options in words, as benchmark tables print them.
+    pub fn describe(&self) -> String {
+        let o = self.options();
+        format!(
+            "{} appearance, {}, {}",
+            o.appearance,
+            if o.shadows { "shadows" } else { "no shadows" },
+            if o.msaa { "4x MSAA" } else { "no MSAA" }
+        )
     }
 }
 
@@ -164,18 +188,26 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
             args.size
         )));
     }
-    let world = match &args.task {
+    let mut world = match &args.task {
         Some(name) => {
             let task = tasks::lookup(name).map_err(Failure::Input)?;
             let variation = crate::cli::list::find_variation(task.as_ref(), &args.variation)?;
-            let episode =
+            let mut episode =
                 tasks::episode(task.as_ref(), variation, args.seed).map_err(Failure::Input)?;
+            // The appearance's rig first, so that camera jitter moves the cameras it renders.
+            let appearance = args.quality.options().appearance;
+            episode.scene.cameras = appearance.cameras(&episode.scene.cameras);
+            crate::perturb::Perturbations::parse(args.perturb.as_deref().unwrap_or(""))
+                .map_err(Failure::Input)?
+                .apply(&mut episode.scene, args.seed);
             crate::engine::start_world(&episode, SimConfig::default())
                 .map_err(|e| Failure::Negative(e.to_string()))?
         }
         None => World::new(&args.scene.scene(), SimConfig::default())
             .map_err(|e| Failure::Negative(e.to_string()))?,
     };
+    let options = args.quality.options();
+    world.cameras = options.appearance.cameras(&world.cameras);
     let names: Vec<String> = if args.camera == "all" {
         world.cameras.iter().map(|c| c.name.clone()).collect()
     } else if world.cameras.iter().any(|c| c.name == args.camera) {
@@ -191,7 +223,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
     std::fs::create_dir_all(&args.out)
         .map_err(|e| Failure::Input(format!("cannot create {}: {e}", args.out.display())))?;
     let gpu = render::gpu::open(None).map_err(|e| Failure::Negative(e.to_string()))?;
-    let mut renderer = Renderer::new(gpu);
+    let mut renderer = Renderer::with_options(gpu, options);
     renderer
         .load(&world)
         .map_err(|e| Failure::Negative(e.to_string()))?;

@@ -78,7 +78,18 @@ pub fn camera_view(
     width: u32,
     height: u32,
 ) -> Option<CameraView> {
-    let spec = world.cameras.iter().find(|c| c.name == name)?;
+    view_of(world, &world.cameras, name, width, height)
+}
+
+/// Camera `name` of `cameras` on `world` (its mount's pose now).
+pub(crate) fn view_of(
+    world: &crate::sim::World,
+    cameras: &[tasks::CameraSpec],
+    name: &str,
+    width: u32,
+    height: u32,
+) -> Option<CameraView> {
+    let spec = cameras.iter().find(|c| c.name == name)?;
     let mount = match &spec.mount {
         tasks::CameraMount::World => nalgebra::Isometry3::identity(),
         tasks::CameraMount::RobotLink(link) => tasks::WorldView::link_pose(world, link)?,

@@ -4,7 +4,8 @@ use nalgebra::{Isometry3, Point3, Vector3};
 use rapier3d::prelude::SharedShape;
 
 /// One vertex as the shader reads it: position and normal in the body frame, sRGB-ready linear
-/// colour packed as RGBA8, the body's transform slot and its segmentation id.
+/// colour packed as RGBA8, the body's transform slot, its segmentation id and its material (the
+/// shader's numbering of [`tasks::Material`]).
 #[repr(C)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Vertex {
@@ -13,6 +14,7 @@ pub struct Vertex {
     pub color: u32,
     pub body: u32,
     pub segment: u32,
+    pub material: u32,
 }
 
 pub const VERTEX_SIZE: u64 = std::mem::size_of::<Vertex>() as u64;
@@ -20,6 +22,19 @@ pub const VERTEX_SIZE: u64 = std::mem::size_of::<Vertex>() as u64;
 /// Subdivisions of round shapes: enough for 128 px images (16 looked the same there), few enough for a
 /// software rasteriser, which is vertex-bound on these scenes (16 -> 10 made llvmpipe 1.5x faster).
 const ROUND_SUBDIVISIONS: u32 = 10;
+
+/// The shader's number for `material` (its constants `PLASTIC` .. `TILES`).
+pub fn material_index(material: tasks::Material) -> u32 {
+    use tasks::Material::*;
+    match material {
+        Plastic => 0,
+        Wood => 1,
+        Metal => 2,
+        Paint => 3,
+        Matte => 4,
+        Tiles => 5,
+    }
+}
 
 pub fn pack_color(rgba: [f32; 4]) -> u32 {
     let c = rgba.map(|v| (v.clamp(0.0, 1.0) * 255.0).round() as u32);
@@ -31,6 +46,7 @@ pub fn tessellate(
     shape: &SharedShape,
     local: &Isometry3<f64>,
     color: [f32; 4],
+    material: tasks::Material,
     body: u32,
     segment: u32,
     out: &mut Vec<Vertex>,
@@ -60,6 +76,7 @@ pub fn tessellate(
         .fold(Vector3::zeros(), |acc, p| acc + to_body(*p).coords)
         / points.len().max(1) as f64;
     let color = pack_color(color);
+    let material = material_index(material);
     for tri in triangles {
         let [a, b, c] = tri.map(|i| to_body(points[i as usize]));
         let mut normal = (b - a).cross(&(c - a));
@@ -80,6 +97,7 @@ pub fn tessellate(
                 color,
                 body,
                 segment,
+                material,
             });
         }
     }
@@ -97,7 +115,7 @@ pub fn vertex_bytes(vertices: &[Vertex]) -> Vec<u8> {
         for f in v.position.iter().chain(&v.normal) {
             bytes.extend_from_slice(&f.to_le_bytes());
         }
-        for u in [v.color, v.body, v.segment] {
+        for u in [v.color, v.body, v.segment, v.material] {
             bytes.extend_from_slice(&u.to_le_bytes());
         }
     }

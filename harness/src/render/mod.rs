@@ -7,6 +7,7 @@
 //! - [`camera`]: intrinsics, extrinsics and projection;
 //! - [`mesh`]: shapes as triangles; PNG output is `results::png`.
 
+pub mod appearance;
 pub mod camera;
 pub mod gpu;
 
@@ -14,6 +15,7 @@ pub mod mesh;
 pub mod pipelines;
 pub mod renderer;
 
+pub use appearance::{Appearance, RenderOptions};
 pub use camera::{camera_view, CameraView, Intrinsics};
 pub use gpu::{Gpu, RenderError};
-pub use renderer::{CameraRequest, Frame, Outputs, RenderOptions, Renderer};
+pub use renderer::{CameraRequest, Frame, Outputs, Renderer};

@@ -8,7 +8,7 @@ pub const MAX_BODIES: usize = 192;
 pub const MAX_CAMERAS: usize = 8;
 pub const CAMERA_UNIFORM_SIZE: u64 = 256;
 /// Bytes of the `Camera` struct in shader.wgsl.
-pub const CAMERA_STRUCT_SIZE: u64 = 224;
+pub const CAMERA_STRUCT_SIZE: u64 = 256;
 pub const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 pub const SHADOW_MAP_SIZE: u32 = 1024;
@@ -153,7 +153,7 @@ fn render_pipelines(
         bind_group_layouts: &[Some(layouts[0]), Some(layouts[1]), Some(layouts[2])],
         immediate_size: 0,
     });
-    let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32, 3 => Uint32, 4 => Uint32];
+    let attributes = wgpu::vertex_attr_array![0 => Float32x3, 1 => Float32x3, 2 => Uint32, 3 => Uint32, 4 => Uint32, 5 => Uint32];
     let vertex_layout = [Some(wgpu::VertexBufferLayout {
         array_stride: VERTEX_SIZE,
         step_mode: wgpu::VertexStepMode::Vertex,

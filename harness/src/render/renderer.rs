@@ -6,6 +6,7 @@ use std::collections::HashMap;
 use nalgebra::{Isometry3, Matrix4, Point3, Vector3};
 use rapier3d::prelude::RigidBodyHandle;
 
+use super::appearance::RenderOptions;
 use super::camera::CameraView;
 use super::gpu::{Gpu, RenderError};
 use super::mesh::{self, Vertex};
@@ -19,8 +20,7 @@ const BACKGROUND: wgpu::Color = wgpu::Color {
     b: 0.75,
     a: 1.0,
 };
-/// Light travels down and away from the front cameras; ambient share of the shading.
-const LIGHT_DIRECTION: [f64; 3] = [-0.35, 0.25, -1.0];
+/// Ambient share of the shading (the scene's `light` gives direction, intensity and colour).
 const AMBIENT: f32 = 0.35;
 /// How dark a shadowed surface gets (share of the directional light removed).
 const SHADOW_STRENGTH: f32 = 0.6;
@@ -44,15 +44,6 @@ impl Outputs {
         depth: true,
         segmentation: true,
     };
-}
-
-/// Image quality settings. The defaults are the lean ones (as the anchors' "lean" MuJoCo figures).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct RenderOptions {
-    /// 4x multisampling of the RGB image.
-    pub msaa: bool,
-    /// A 1024x1024 shadow map for the directional light.
-    pub shadows: bool,
 }
 
 /// One camera's images. RGB is row-major HxWx3 sRGB bytes; depth is metres along the optical axis
@@ -80,10 +71,12 @@ pub struct Renderer {
     vertex_buffer: Option<wgpu::Buffer>,
     vertex_count: u32,
     /// What each body slot's transform follows: a rigid body, or a mark cell drawn on one (its
-    /// transform collapses to nothing once the cell is removed).
-    body_slots: Vec<(RigidBodyHandle, Option<(usize, usize)>)>,
+    /// transform collapses to nothing once the cell is removed); `None` is the decor's slot,
+    /// placed in the world already.
+    body_slots: Vec<Option<(RigidBodyHandle, Option<(usize, usize)>)>>,
     labels: Vec<(u32, String)>,
     light_view_proj: Matrix4<f64>,
+    light: tasks::Light,
     targets: HashMap<usize, Targets>,
 }
 
@@ -103,6 +96,7 @@ impl Renderer {
             body_slots: Vec::new(),
             labels: Vec::new(),
             light_view_proj: Matrix4::identity(),
+            light: tasks::Light::default(),
             targets: HashMap::new(),
         }
     }
@@ -122,12 +116,12 @@ impl Renderer {
 
     /// Uploads the geometry of `world` (once per episode: shapes do not change within one).
     pub fn load(&mut self, world: &World) -> Result<(), RenderError> {
-        let mut slots: Vec<(RigidBodyHandle, Option<(usize, usize)>)> = Vec::new();
+        let mut slots: Vec<Option<(RigidBodyHandle, Option<(usize, usize)>)>> = Vec::new();
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut labels: Vec<(u32, String)> = Vec::new();
         let parts = world.render_parts();
         for part in &parts {
-            let key = (part.body, part.mark);
+            let key = Some((part.body, part.mark));
             let slot = match slots.iter().position(|s| *s == key) {
                 Some(slot) => slot,
                 None => {
@@ -147,10 +141,31 @@ impl Renderer {
                 &part.shape,
                 &part.local,
                 part.color,
+                part.material,
                 slot as u32,
                 part.segment,
                 &mut vertices,
             );
+        }
+        let decor = world.decor_parts();
+        if self.options.appearance.materials() && !decor.is_empty() {
+            if slots.len() >= MAX_BODIES {
+                return Err(RenderError::Input(format!(
+                    "the scene has more than {MAX_BODIES} bodies and mark cells to render"
+                )));
+            }
+            slots.push(None);
+            for part in decor {
+                mesh::tessellate(
+                    &part.shape,
+                    &part.pose,
+                    part.color,
+                    part.material,
+                    (slots.len() - 1) as u32,
+                    0,
+                    &mut vertices,
+                );
+            }
         }
         let bytes = mesh::vertex_bytes(&vertices);
         let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
@@ -165,6 +180,7 @@ impl Renderer {
         self.body_slots = slots;
         labels.sort();
         self.labels = labels;
+        self.light = world.light;
         self.light_view_proj = light_view_projection(world, &parts);
         Ok(())
     }
@@ -185,7 +201,7 @@ impl Renderer {
             .vertex_buffer
             .clone()
             .ok_or_else(|| RenderError::Input("no world loaded".into()))?;
-        let views = camera_views(world, requests)?;
+        let views = camera_views(world, requests, self.options.appearance)?;
         self.upload_bodies(world);
         let mut encoder = self
             .gpu
@@ -417,12 +433,15 @@ impl Renderer {
 
     fn upload_bodies(&self, world: &World) {
         let mut bytes = Vec::with_capacity(self.body_slots.len() * 64);
-        for (handle, mark) in &self.body_slots {
-            let hidden = mark.is_some_and(|(set, cell)| !world.mark_visible(set, cell));
-            let transform = if hidden {
-                Matrix4::zeros()
-            } else {
-                pose_from_rapier(world.physics.bodies[*handle].position()).to_homogeneous()
+        for slot in &self.body_slots {
+            let transform = match slot {
+                None => Matrix4::identity(),
+                Some((_, Some((set, cell)))) if !world.mark_visible(*set, *cell) => {
+                    Matrix4::zeros()
+                }
+                Some((handle, _)) => {
+                    pose_from_rapier(world.physics.bodies[*handle].position()).to_homogeneous()
+                }
             };
             push_matrix(&mut bytes, &transform);
         }
@@ -432,11 +451,11 @@ impl Renderer {
     }
 
     fn upload_uniform(&self, slot: usize, view_proj: &Matrix4<f64>, view: &Matrix4<f64>) {
-        let mut bytes = Vec::with_capacity(224);
+        let mut bytes = Vec::with_capacity(CAMERA_UNIFORM_SIZE as usize);
         push_matrix(&mut bytes, view_proj);
         push_matrix(&mut bytes, view);
         push_matrix(&mut bytes, &self.light_view_proj);
-        let light = Vector3::from(LIGHT_DIRECTION).normalize();
+        let light = Vector3::from(self.light.direction).normalize();
         let strength = if self.options.shadows {
             SHADOW_STRENGTH
         } else {
@@ -451,6 +470,26 @@ impl Renderer {
             0.002,
             0.0,
             0.0,
+        ] {
+            bytes.extend_from_slice(&v.to_le_bytes());
+        }
+        let eye = view.try_inverse().map_or(Vector3::zeros(), |m| {
+            m.fixed_view::<3, 1>(0, 3).into_owned()
+        });
+        let materials = if self.options.appearance.materials() {
+            1.0
+        } else {
+            0.0
+        };
+        for v in [
+            eye.x as f32,
+            eye.y as f32,
+            eye.z as f32,
+            materials,
+            self.light.color[0],
+            self.light.color[1],
+            self.light.color[2],
+            self.light.intensity as f32,
         ] {
             bytes.extend_from_slice(&v.to_le_bytes());
         }
@@ -558,7 +597,20 @@ fn copy_to_readback(
 }
 
 /// The views of the requested cameras, each checked (size, name).
-fn camera_views(world: &World, requests: &[CameraRequest]) -> Result<Vec<CameraView>, RenderError> {
+/// With the legacy appearance the scene's cameras are first mapped to their old poses (a no-op for
+/// cameras already mapped, as [`crate::engine::Env`] does for recordings).
+fn camera_views(
+    world: &World,
+    requests: &[CameraRequest],
+    appearance: super::Appearance,
+) -> Result<Vec<CameraView>, RenderError> {
+    let mapped;
+    let world_cameras = if appearance == super::Appearance::Rlbench {
+        &world.cameras
+    } else {
+        mapped = appearance.cameras(&world.cameras);
+        &mapped
+    };
     let mut views = Vec::with_capacity(requests.len());
     for request in requests {
         if !(1..=4096).contains(&request.width) || !(1..=4096).contains(&request.height) {
@@ -567,15 +619,21 @@ fn camera_views(world: &World, requests: &[CameraRequest]) -> Result<Vec<CameraV
                 request.name, request.width, request.height
             )));
         }
-        let view = super::camera_view(world, &request.name, request.width, request.height)
-            .ok_or_else(|| {
-                let known: Vec<&str> = world.cameras.iter().map(|c| c.name.as_str()).collect();
-                RenderError::Input(format!(
-                    "no camera '{}' in this scene (cameras: {})",
-                    request.name,
-                    known.join(", ")
-                ))
-            })?;
+        let view = super::camera::view_of(
+            world,
+            world_cameras,
+            &request.name,
+            request.width,
+            request.height,
+        )
+        .ok_or_else(|| {
+            let known: Vec<&str> = world.cameras.iter().map(|c| c.name.as_str()).collect();
+            RenderError::Input(format!(
+                "no camera '{}' in this scene (cameras: {})",
+                request.name,
+                known.join(", ")
+            ))
+        })?;
         views.push(view);
     }
     Ok(views)
@@ -592,7 +650,7 @@ fn light_view_projection(world: &World, parts: &[crate::sim::world::RenderPart])
         count += 1.0;
     }
     let centre = Point3::from(centre / f64::max(count, 1.0));
-    let direction = Vector3::from(LIGHT_DIRECTION).normalize();
+    let direction = Vector3::from(world.light.direction).normalize();
     let (half, depth) = (1.5, 6.0);
     let eye = centre - direction * (depth / 2.0);
     let view = Isometry3::look_at_rh(&eye, &centre, &Vector3::y()).to_homogeneous();

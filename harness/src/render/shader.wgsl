@@ -1,6 +1,8 @@
 // Ambient + Lambert shading from one directional light with an optional shadow map; a second entry
 // point writes metric depth and segmentation. Vertices are in their body's frame; `bodies` holds each
-// body's world transform.
+// body's world transform. With materials on (every appearance but `legacy`), each surface gets a
+// procedural pattern from its material (computed from the body-frame position with an integer
+// hash, the same on every GPU) and a Blinn-Phong highlight.
 
 struct Camera {
     view_proj: mat4x4<f32>,
@@ -10,6 +12,10 @@ struct Camera {
     light: vec4<f32>,
     // x: shadow strength (0 = no shadows), y: depth bias.
     shadow: vec4<f32>,
+    // xyz: the camera's position (world), w: 1 with materials, 0 for the legacy flat look.
+    eye: vec4<f32>,
+    // rgb: the light's colour (materials only), w: its intensity.
+    light_color: vec4<f32>,
 };
 
 const MAX_BODIES: u32 = 192u;
@@ -25,6 +31,7 @@ struct VertexIn {
     @location(2) color: u32,
     @location(3) body: u32,
     @location(4) segment: u32,
+    @location(5) material: u32,
 };
 
 struct VertexOut {
@@ -34,6 +41,9 @@ struct VertexOut {
     @location(2) view_depth: f32,
     @location(3) light_clip: vec4<f32>,
     @location(4) @interpolate(flat) segment: u32,
+    @location(5) world: vec3<f32>,
+    @location(6) local: vec3<f32>,
+    @location(7) @interpolate(flat) material: u32,
 };
 
 @vertex
@@ -47,6 +57,9 @@ fn vs_main(v: VertexIn) -> VertexOut {
     out.view_depth = (camera.view * world).z;
     out.light_clip = camera.light_view_proj * world;
     out.segment = v.segment;
+    out.world = world.xyz;
+    out.local = v.position;
+    out.material = v.material;
     return out;
 }
 
@@ -58,13 +71,103 @@ fn lit_fraction(light_clip: vec4<f32>) -> f32 {
     return select(1.0, visible, inside);
 }
 
+// Materials, as numbered by the renderer (`tasks::Material`).
+const PLASTIC: u32 = 0u;
+const WOOD: u32 = 1u;
+const METAL: u32 = 2u;
+const PAINT: u32 = 3u;
+const MATTE: u32 = 4u;
+const TILES: u32 = 5u;
+
+fn hash_u32(x: u32) -> u32 {
+    // PCG's output permutation: integer-only, so every GPU and software rasteriser agrees.
+    var h = x * 747796405u + 2891336453u;
+    h = ((h >> ((h >> 28u) + 4u)) ^ h) * 277803737u;
+    return (h >> 22u) ^ h;
+}
+
+fn hash3(c: vec3<i32>) -> f32 {
+    let h = hash_u32(bitcast<u32>(c.x) ^ hash_u32(bitcast<u32>(c.y) ^ hash_u32(bitcast<u32>(c.z))));
+    return f32(h >> 8u) / 16777215.0;
+}
+
+// Value noise in [0, 1], trilinear between lattice hashes.
+fn noise3(p: vec3<f32>) -> f32 {
+    let cell = floor(p);
+    let f = p - cell;
+    let u = f * f * (3.0 - 2.0 * f);
+    let c = vec3<i32>(cell);
+    let x00 = mix(hash3(c), hash3(c + vec3<i32>(1, 0, 0)), u.x);
+    let x10 = mix(hash3(c + vec3<i32>(0, 1, 0)), hash3(c + vec3<i32>(1, 1, 0)), u.x);
+    let x01 = mix(hash3(c + vec3<i32>(0, 0, 1)), hash3(c + vec3<i32>(1, 0, 1)), u.x);
+    let x11 = mix(hash3(c + vec3<i32>(0, 1, 1)), hash3(c + vec3<i32>(1, 1, 1)), u.x);
+    return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
+}
+
+// What the material's pattern does to the base colour at body-frame position `p`.
+fn pattern(material: u32, p: vec3<f32>) -> vec3<f32> {
+    switch material {
+        case WOOD: {
+            // Planks 15 cm wide along x, each with its own tint; grain lines bent by noise.
+            let plank = floor(p.y / 0.15);
+            let tint = 0.9 + 0.2 * hash3(vec3<i32>(i32(plank), 7, 3));
+            let bend = noise3(p * vec3<f32>(1.5, 9.0, 9.0));
+            let rings = fract((p.y + p.z) * 9.0 + bend * 2.0);
+            let grain = 0.86 + 0.2 * smoothstep(0.15, 0.5, rings) * (1.0 - smoothstep(0.5, 0.85, rings));
+            let seam = select(1.0, 0.72, fract(p.y / 0.15) < 0.03);
+            return vec3<f32>(tint * grain * seam);
+        }
+        case TILES: {
+            let tile = floor(p.xy / 0.5);
+            let tint = 0.88 + 0.18 * hash3(vec3<i32>(i32(tile.x), i32(tile.y), 11));
+            let edge = fract(p.xy / 0.5);
+            let grout = select(1.0, 0.6, any(edge < vec2<f32>(0.02)));
+            let speckle = 0.94 + 0.12 * noise3(p * 24.0);
+            return vec3<f32>(tint * grout * speckle);
+        }
+        case MATTE: {
+            return vec3<f32>(0.95 + 0.08 * noise3(p * 10.0));
+        }
+        default: {
+            return vec3<f32>(1.0);
+        }
+    }
+}
+
+// Blinn-Phong highlight strength and exponent per material.
+fn specular(material: u32) -> vec2<f32> {
+    switch material {
+        case PLASTIC: { return vec2<f32>(0.25, 32.0); }
+        case WOOD: { return vec2<f32>(0.12, 16.0); }
+        case METAL: { return vec2<f32>(0.8, 96.0); }
+        case PAINT: { return vec2<f32>(0.4, 64.0); }
+        case TILES: { return vec2<f32>(0.15, 24.0); }
+        default: { return vec2<f32>(0.0, 1.0); }
+    }
+}
+
 @fragment
 fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
     let lambert = max(dot(n, -camera.light.xyz), 0.0);
     let shadow = 1.0 - camera.shadow.x * (1.0 - lit_fraction(in.light_clip));
     let ambient = camera.light.w;
-    return vec4<f32>(in.color.rgb * (ambient + (1.0 - ambient) * lambert * shadow), 1.0);
+    if camera.eye.w < 0.5 {
+        // Times an intensity of exactly 1 by default: the legacy image is bit for bit the old one.
+        let legacy = in.color.rgb * (ambient + (1.0 - ambient) * lambert * shadow);
+        return vec4<f32>(legacy * camera.light_color.w, 1.0);
+    }
+    let albedo = in.color.rgb * pattern(in.material, in.local);
+    let to_eye = normalize(camera.eye.xyz - in.world);
+    // Faces are two-sided (no culling): light the side the camera sees.
+    let facing = select(n, -n, dot(n, to_eye) < 0.0);
+    let diffuse = max(dot(facing, -camera.light.xyz), 0.0);
+    let half_way = normalize(to_eye - camera.light.xyz);
+    let highlight = specular(in.material);
+    let spec = highlight.x * pow(max(dot(facing, half_way), 0.0), highlight.y) * f32(diffuse > 0.0);
+    let light = camera.light_color.rgb * camera.light_color.w;
+    let lit = albedo * (ambient + (1.0 - ambient) * diffuse * shadow) + spec * shadow;
+    return vec4<f32>(lit * light, 1.0);
 }
 
 struct AuxOut {

@@ -92,6 +92,17 @@ pub struct RunArgs {
     /// attach (RLBench's) or physical (friction only) [default: attach].
     #[arg(long)]
     pub grasp: Option<String>,
+    /// How the cameras see the scene: `rlbench` (RLBench's camera rig, the room, procedural
+    /// materials, shadows) or `legacy` (the flat look and estimated cameras from before them, which
+    /// the shipped mind-tiny was trained on) [default: rlbench].
+    #[arg(long)]
+    pub appearance: Option<String>,
+    /// Perturbations, FACTOR[=LEVEL] comma-separated (LEVEL in (0, 2], default 1), or `all`,
+    /// `visual`, `physical`: visual table_color, table_texture, object_color, background_color,
+    /// light_direction, light_intensity, light_color, camera_pose, distractors; physical
+    /// object_size, object_mass, object_friction, robot_pose. Drawn from each episode's seed.
+    #[arg(long)]
+    pub perturb: Option<String>,
     /// Keep acting after the first success until the step limit (RLBench stops there).
     #[arg(long)]
     #[serde(default)]

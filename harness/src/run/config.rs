@@ -12,6 +12,8 @@ use serde::{Deserialize, Serialize};
 
 pub use super::args::RunArgs;
 use crate::failure::Failure;
+use crate::perturb::Perturbations;
+use crate::render::Appearance;
 use crate::sim::GraspMode;
 
 /// The policy of a run, resolved and checked.
@@ -108,6 +110,12 @@ pub struct RunConfig {
     pub cameras: Vec<String>,
     pub image_size: u32,
     pub grasp: GraspMode,
+    /// Run folders and baselines written before appearances existed rendered the legacy look.
+    #[serde(default = "appearance_before_it_was_recorded")]
+    pub appearance: Appearance,
+    /// Visual perturbations (`--perturb`; none in folders from before it).
+    #[serde(default, skip_serializing_if = "Perturbations::is_empty")]
+    pub perturb: Perturbations,
     pub continue_after_success: bool,
     /// What is recorded of each episode.
     #[serde(default)]
@@ -297,6 +305,27 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         )));
     }
     let grasp = parse_grasp(args.grasp.as_deref().unwrap_or("attach"))?;
+    let appearance = parse_appearance(args.appearance.as_deref().unwrap_or("rlbench"))?;
+    let perturb =
+        Perturbations::parse(args.perturb.as_deref().unwrap_or("")).map_err(Failure::Input)?;
+    let visual = perturb.factors.iter().filter(|(f, _)| !f.is_physical());
+    if visual.count() > 0 && cameras.is_empty() {
+        tracing::warn!(
+            "--perturb with --cameras none: no camera renders, so the visual factors change nothing"
+        );
+    }
+    if let PolicySpec::Mind(mind) = &policy {
+        if mind.checkpoint.is_none()
+            && mind.random_init.is_none()
+            && appearance != Appearance::Legacy
+        {
+            tracing::warn!(
+                "the shipped mind-tiny was trained on the legacy appearance; with --appearance \
+                 {appearance} it sees scenes unlike its training images (--appearance legacy \
+                 evaluates it as trained)"
+            );
+        }
+    }
     let record = match args.record.as_deref() {
         None => None,
         Some(list) => {
@@ -359,9 +388,25 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
         cameras,
         image_size,
         grasp,
+        appearance,
+        perturb,
         continue_after_success: args.continue_after_success,
         record,
     })
+}
+
+fn appearance_before_it_was_recorded() -> Appearance {
+    Appearance::Legacy
+}
+
+pub fn parse_appearance(name: &str) -> Result<Appearance, Failure> {
+    match name {
+        "rlbench" => Ok(Appearance::Rlbench),
+        "legacy" => Ok(Appearance::Legacy),
+        other => Err(Failure::Input(format!(
+            "--appearance '{other}': use rlbench or legacy"
+        ))),
+    }
 }
 
 /// The `--policy` values.

@@ -121,8 +121,9 @@ fn the_config_file_fills_what_the_command_line_leaves_out() {
 }
 
 /// `run.json` and the committed baselines keep their layout: a stored configuration reads
-/// into the typed one and writes back the same, with one addition: MinD runs now record their
-/// `device`, and a configuration from before `--device` ran on the CPU.
+/// into the typed one and writes back the same, with two additions: MinD runs now record their
+/// `device`, and a configuration from before `--device` ran on the CPU; every run records its
+/// `appearance`, and one from before `--appearance` rendered the legacy look.
 #[test]
 fn stored_configurations_round_trip() {
     for file in ["expert.json", "mind-tiny.json"] {
@@ -131,7 +132,13 @@ fn stored_configurations_round_trip() {
         let baseline: serde_json::Value = serde_json::from_str(&text).unwrap();
         let mut stored = baseline["config"].clone();
         assert!(stored.get("device").is_none(), "{file} predates --device");
+        assert!(
+            stored.get("appearance").is_none(),
+            "{file} predates --appearance"
+        );
         let typed: RunConfig = serde_json::from_value(stored.clone()).unwrap();
+        assert_eq!(typed.appearance, crate::render::Appearance::Legacy);
+        stored["appearance"] = "legacy".into();
         if stored["policy"] == "mind" {
             stored["device"] = "cpu".into();
         }

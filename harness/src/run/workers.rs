@@ -32,6 +32,7 @@ fn episode_config(config: &RunConfig, planned: &PlannedEpisode) -> EpisodeConfig
         },
         continue_after_success: config.continue_after_success,
         force_render: false,
+        perturbations: config.perturb.clone(),
     }
 }
 
@@ -140,6 +141,7 @@ fn record(
         recording: String::new(),
         video: String::new(),
         policy_notes: String::new(),
+        perturbation: config.perturb.to_string(),
         sim_time_s: result.sim_time,
         wall_time_s: result.wall_time,
         policy_hz: rate(result.policy_seconds),
@@ -273,7 +275,10 @@ fn worker_setup(
     let renderer = if rendering {
         let gpu = crate::render::gpu::open(None)
             .map_err(|e| format!("this worker could not open a renderer: {e}"))?;
-        Some(Renderer::new(gpu))
+        Some(Renderer::with_options(
+            gpu,
+            crate::render::RenderOptions::for_appearance(config.appearance),
+        ))
     } else {
         None
     };

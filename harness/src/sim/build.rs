@@ -69,6 +69,25 @@ pub(crate) fn insert_body(
     Ok(handle)
 }
 
+/// The decor's shapes placed in the world; a shape that cannot be built is an error naming it.
+pub(crate) fn decor_parts(decor: &[tasks::Body]) -> Result<Vec<super::world::DecorPart>, SimError> {
+    let mut parts = Vec::new();
+    for body in decor {
+        for shape in &body.shapes {
+            let (shared, fix) = scene_shape(&shape.geometry)
+                .map_err(|m| SimError::InvalidScene(format!("decor '{}': {m}", body.name)))?;
+            parts.push(super::world::DecorPart {
+                shape: shared,
+                pose: body.pose * shape.local_pose * fix,
+                color: body.color,
+                material: body.material,
+                label: body.name.clone(),
+            });
+        }
+    }
+    Ok(parts)
+}
+
 fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), String> {
     let z_up = super::convert::cylinder_z_up();
     let positive = |v: f64, what: &str| {

@@ -159,6 +159,7 @@ impl World {
                         cell.z + MARK_THICKNESS as f64 / 2.0,
                     ),
                     color: marks.color,
+                    material: tasks::Material::Matte,
                     segment,
                     label: marks.name.clone(),
                     mark: Some((k, i)),

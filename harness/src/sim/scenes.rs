@@ -57,6 +57,8 @@ pub fn anchor_scene() -> Scene {
             wrist_camera(),
         ],
         marks: Vec::new(),
+        decor: Vec::new(),
+        light: tasks::Light::default(),
     }
 }
 
@@ -86,5 +88,7 @@ pub fn robot_on_table(arm_joints: [f64; 7]) -> Scene {
             wrist_camera(),
         ],
         marks: Vec::new(),
+        decor: Vec::new(),
+        light: tasks::Light::default(),
     }
 }

@@ -36,6 +36,7 @@ pub(crate) struct SceneBody {
     pub handle: RigidBodyHandle,
     pub graspable: bool,
     pub color: [f32; 4],
+    pub material: tasks::Material,
 }
 
 #[derive(Debug, Clone)]
@@ -71,6 +72,20 @@ pub struct World {
     pub cameras: Vec<tasks::CameraSpec>,
     pub(crate) marks: Vec<super::marks::MarksState>,
     pub(crate) sockets: Vec<super::sockets::SocketState>,
+    /// The scene's decor as world-placed shapes (rendered, never simulated).
+    pub(crate) decor: Vec<DecorPart>,
+    /// The scene's main light, for the renderer.
+    pub light: tasks::Light,
+}
+
+/// A shape of the scene's decor, placed in the world.
+#[derive(Debug, Clone)]
+pub struct DecorPart {
+    pub shape: SharedShape,
+    pub pose: Isometry3<f64>,
+    pub color: [f32; 4],
+    pub material: tasks::Material,
+    pub label: String,
 }
 
 /// One shape to draw: its body, its pose in the body frame, colour and segmentation id.
@@ -80,6 +95,7 @@ pub struct RenderPart {
     pub shape: SharedShape,
     pub local: Isometry3<f64>,
     pub color: [f32; 4],
+    pub material: tasks::Material,
     pub segment: u32,
     pub label: String,
     /// A mark cell (set, cell), drawn only while it is not removed.
@@ -109,6 +125,7 @@ fn insert_bodies(
             handle,
             graspable: body.graspable,
             color: body.color,
+            material: body.material,
         });
     }
     Ok((bodies, body_index))
@@ -208,6 +225,8 @@ impl World {
             cameras: scene.cameras.clone(),
             marks,
             sockets,
+            decor: super::build::decor_parts(&scene.decor)?,
+            light: scene.light,
         };
         world.controller.apply(
             &world.robot,
@@ -405,6 +424,7 @@ impl World {
                         color: visual
                             .rgba
                             .map_or([0.7, 0.7, 0.7, 1.0], |c| c.map(|v| v as f32)),
+                        material: tasks::Material::Paint,
                         segment: 1 + link_id as u32,
                         label: link.name.clone(),
                         mark: None,
@@ -425,6 +445,7 @@ impl World {
                     shape: collider.shared_shape().clone(),
                     local: pose_from_rapier(&local),
                     color: body.color,
+                    material: body.material,
                     segment: SCENE_SEGMENT_BASE + j as u32,
                     label: body.name.clone(),
                     mark: None,
@@ -433,6 +454,11 @@ impl World {
         }
         parts.extend(self.mark_render_parts());
         parts
+    }
+
+    /// The room and other decor, for the renderer (segmentation id 0, as the background).
+    pub fn decor_parts(&self) -> &[DecorPart] {
+        &self.decor
     }
 
     /// Collider pairs touching now.

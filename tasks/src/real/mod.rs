@@ -14,7 +14,7 @@ use robots::random::{uniform, ChaCha8Rng};
 
 use crate::placement::TABLE_TOP;
 use crate::rlbench::{table, ROBOT_BASE};
-use crate::scene::{Body, CameraSpec, Marks, ObjectJoint, RobotPlacement, Scene, Sensor};
+use crate::scene::{Body, CameraSpec, Light, Marks, ObjectJoint, RobotPlacement, Scene, Sensor};
 use crate::Keyframe;
 
 /// The part of the table objects are scattered over (world x, y): in front of the robot, inside
@@ -38,7 +38,7 @@ pub fn front_camera() -> CameraSpec {
 pub fn wrist_camera() -> CameraSpec {
     CameraSpec {
         fov_y: 43f64.to_radians(),
-        ..crate::scene::wrist_camera()
+        ..crate::cameras::wrist_camera()
     }
 }
 
@@ -50,7 +50,9 @@ pub fn scene(
     sensors: Vec<Sensor>,
     marks: Vec<Marks>,
 ) -> Scene {
-    let mut all = vec![table()];
+    let table = table();
+    let decor = crate::room::room(&table);
+    let mut all = vec![table];
     all.extend(bodies);
     Scene {
         robot: RobotPlacement {
@@ -63,6 +65,8 @@ pub fn scene(
         sensors,
         cameras: vec![front_camera(), wrist_camera()],
         marks,
+        decor,
+        light: Light::default(),
     }
 }
 

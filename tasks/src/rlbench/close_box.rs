@@ -9,7 +9,7 @@ use robots::random::ChaCha8Rng;
 
 use crate::conditions::Condition;
 use crate::placement::{pose, TaskFrame};
-use crate::scene::{Body, BodyKind, ObjectJoint, ObjectJointKind, Shape};
+use crate::scene::{Body, BodyKind, Material, ObjectJoint, ObjectJointKind, Shape};
 use crate::task::{Episode, Keyframe, Task};
 
 pub struct CloseBox;
@@ -77,6 +77,7 @@ impl Task for CloseBox {
             friction: 0.5,
             restitution: 0.0,
             color: [0.55, 0.36, 0.22, 1.0],
+            material: Material::Matte,
             graspable: false,
             collides: true,
         };

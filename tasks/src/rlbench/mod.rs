@@ -11,9 +11,10 @@ pub mod toilet_seat_down;
 
 use nalgebra::{Isometry3, Vector3};
 
+use crate::cameras::rlbench_cameras;
 use crate::placement::{TaskFrame, TABLE_TOP};
 use crate::scene::{
-    rlbench_cameras, Body, BodyKind, CameraSpec, ObjectJoint, RobotPlacement, Scene, Sensor,
+    Body, BodyKind, CameraSpec, Light, Material, ObjectJoint, RobotPlacement, Scene, Sensor,
 };
 
 /// Where the Panda's base (`panda_link0`) stands in RLBench's world: on the table top, with x chosen
@@ -32,12 +33,15 @@ pub fn table() -> Body {
     )
     .with_friction(0.5)
     .with_color([0.62, 0.50, 0.38, 1.0])
+    .with_material(Material::Wood)
 }
 
 /// An RLBench scene: the robot at its start configuration on the table, RLBench's five cameras,
 /// and the task's own bodies, joints and sensors.
 pub fn scene(bodies: Vec<Body>, joints: Vec<ObjectJoint>, sensors: Vec<Sensor>) -> Scene {
-    let mut all = vec![table()];
+    let table = table();
+    let decor = crate::room::room(&table);
+    let mut all = vec![table];
     all.extend(bodies);
     let cameras: Vec<CameraSpec> = rlbench_cameras(TABLE_TOP);
     Scene {
@@ -51,6 +55,8 @@ pub fn scene(bodies: Vec<Body>, joints: Vec<ObjectJoint>, sensors: Vec<Sensor>) 
         sensors,
         cameras,
         marks: Vec::new(),
+        decor,
+        light: Light::default(),
     }
 }
 

@@ -15,7 +15,7 @@ use robots::random::ChaCha8Rng;
 
 use crate::conditions::Condition;
 use crate::placement::{pose, TaskFrame};
-use crate::scene::{Body, BodyKind, Geometry, ObjectJoint, ObjectJointKind, Shape};
+use crate::scene::{Body, BodyKind, Geometry, Material, ObjectJoint, ObjectJointKind, Shape};
 use crate::task::{Episode, Keyframe, Task};
 
 pub struct ToiletSeatDown;
@@ -84,6 +84,7 @@ impl Task for ToiletSeatDown {
             friction: 0.5,
             restitution: 0.0,
             color: [0.94, 0.94, 0.96, 1.0],
+            material: Material::Paint,
             graspable: false,
             collides: true,
         };

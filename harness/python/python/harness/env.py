@@ -43,6 +43,8 @@ class HarnessEnv(gym.Env):
         cameras=("front", "wrist"),
         image_size=128,
         grasp="attach",
+        appearance="rlbench",
+        perturb=None,
         depth=False,
         segmentation=False,
         max_steps=None,
@@ -50,8 +52,8 @@ class HarnessEnv(gym.Env):
         render_mode=None,
     ):
         settings = _spaces.check_settings(
-            task, variation, action_mode, cameras, image_size, grasp, depth, segmentation,
-            max_steps, reward, render_mode,
+            task, variation, action_mode, cameras, image_size, grasp, appearance, perturb,
+            depth, segmentation, max_steps, reward, render_mode,
         )
         self._native = _native.NativeEnvs(count=1, threads=1, **settings)
         self._buffers = _spaces.Buffers(self._native, 1)

@@ -39,6 +39,8 @@ class HarnessVectorEnv(gym.vector.VectorEnv):
         cameras=("front", "wrist"),
         image_size=128,
         grasp="attach",
+        appearance="rlbench",
+        perturb=None,
         depth=False,
         segmentation=False,
         max_steps=None,
@@ -52,8 +54,8 @@ class HarnessVectorEnv(gym.vector.VectorEnv):
         if isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1:
             raise ValueError(f"num_threads: expected an int of at least 1, got {num_threads!r}")
         settings = _spaces.check_settings(
-            task, variation, action_mode, cameras, image_size, grasp, depth, segmentation,
-            max_steps, reward, render_mode,
+            task, variation, action_mode, cameras, image_size, grasp, appearance, perturb,
+            depth, segmentation, max_steps, reward, render_mode,
         )
         self._native = _native.NativeEnvs(count=num_envs, threads=num_threads, **settings)
         self._buffers = _spaces.Buffers(self._native, num_envs)

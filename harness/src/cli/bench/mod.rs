@@ -39,6 +39,9 @@ pub struct RenderBenchArgs {
     pub seconds: f64,
     #[arg(long, default_value_t = 128)]
     pub size: u32,
+    /// Render this task's scene (its episode for seed 0) instead of the anchor scene.
+    #[arg(long)]
+    pub task: Option<String>,
     #[arg(long)]
     pub json: bool,
     #[command(flatten)]
@@ -145,7 +148,17 @@ fn bench_render(args: &RenderBenchArgs) -> Result<(), Failure> {
             "--repeats must be >= 1, --seconds > 0 and --size in 1..=4096".to_string(),
         ));
     }
+    let scene = match &args.task {
+        Some(name) => {
+            let task = tasks::lookup(name).map_err(Failure::Input)?;
+            tasks::episode(task.as_ref(), 0, 0)
+                .map_err(Failure::Input)?
+                .scene
+        }
+        None => crate::sim::scenes::anchor_scene(),
+    };
     let result = crate::bench::render::measure(
+        &scene,
         args.repeats,
         args.seconds,
         args.size,
@@ -159,13 +172,12 @@ fn bench_render(args: &RenderBenchArgs) -> Result<(), Failure> {
         );
     } else {
         let a = &result.adapter;
-        let quality = match (args.quality.msaa, args.quality.shadows) {
-            (false, false) => "lean (no MSAA, no shadows)",
-            (true, false) => "4x MSAA",
-            (false, true) => "shadows",
-            (true, true) => "4x MSAA + shadows",
+        let quality = args.quality.describe();
+        let scene = match &args.task {
+            Some(task) => format!("{task} (seed 0)"),
+            None => "anchor scene".to_string(),
         };
-        println!("harness bench render: anchor scene, {}x{}, {quality}, {} on {} ({}); min / median / max of {} repeats", args.size, args.size, a.name, a.backend, a.device_type, args.repeats);
+        println!("harness bench render: {scene}, {}x{}, {quality}, {} on {} ({}); min / median / max of {} repeats", args.size, args.size, a.name, a.backend, a.device_type, args.repeats);
         let row = |label: &str, s: &Spread| {
             println!(
                 "  {label:<44} {:>8.1} / {:>8.1} / {:>8.1}",
