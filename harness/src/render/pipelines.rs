@@ -11,7 +11,7 @@ pub const CAMERA_UNIFORM_SIZE: u64 = 256;
 pub const CAMERA_STRUCT_SIZE: u64 = 256;
 pub const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-pub const SHADOW_MAP_SIZE: u32 = 1024;
+pub const SHADOW_MAP_SIZE: u32 = 512;
 
 pub struct Pipelines {
     pub rgb: wgpu::RenderPipeline,

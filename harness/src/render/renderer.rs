@@ -70,6 +70,9 @@ pub struct Renderer {
     pipelines: Pipelines,
     vertex_buffer: Option<wgpu::Buffer>,
     vertex_count: u32,
+    /// The vertices before the decor's: what casts shadows (the room and the table's legs only
+    /// receive them, which saves most of the shadow pass's fill on a software rasteriser).
+    shadow_caster_count: u32,
     /// What each body slot's transform follows: a rigid body, or a mark cell drawn on one (its
     /// transform collapses to nothing once the cell is removed); `None` is the decor's slot,
     /// placed in the world already.
@@ -93,6 +96,7 @@ impl Renderer {
             pipelines,
             vertex_buffer: None,
             vertex_count: 0,
+            shadow_caster_count: 0,
             body_slots: Vec::new(),
             labels: Vec::new(),
             light_view_proj: Matrix4::identity(),
@@ -147,6 +151,7 @@ impl Renderer {
                 &mut vertices,
             );
         }
+        let shadow_caster_count = vertices.len() as u32;
         let decor = world.decor_parts();
         if self.options.appearance.materials() && !decor.is_empty() {
             if slots.len() >= MAX_BODIES {
@@ -177,6 +182,7 @@ impl Renderer {
         self.gpu.queue.write_buffer(&buffer, 0, &bytes);
         self.vertex_buffer = Some(buffer);
         self.vertex_count = vertices.len() as u32;
+        self.shadow_caster_count = shadow_caster_count;
         self.body_slots = slots;
         labels.sort();
         self.labels = labels;
@@ -382,6 +388,7 @@ impl Renderer {
             slot,
             vertices,
             &self.pipelines.shadow_bind_group,
+            self.vertex_count,
         );
     }
 
@@ -408,6 +415,7 @@ impl Renderer {
             MAX_CAMERAS,
             vertices,
             &self.pipelines.no_shadow_bind_group,
+            self.shadow_caster_count,
         );
     }
 
@@ -418,6 +426,7 @@ impl Renderer {
         slot: usize,
         vertices: &wgpu::Buffer,
         shadow: &wgpu::BindGroup,
+        vertex_count: u32,
     ) {
         pass.set_pipeline(pipeline);
         pass.set_bind_group(
@@ -428,7 +437,7 @@ impl Renderer {
         pass.set_bind_group(1, &self.pipelines.bodies_bind_group, &[]);
         pass.set_bind_group(2, shadow, &[]);
         pass.set_vertex_buffer(0, vertices.slice(..));
-        pass.draw(0..self.vertex_count, 0..1);
+        pass.draw(0..vertex_count, 0..1);
     }
 
     fn upload_bodies(&self, world: &World) {
