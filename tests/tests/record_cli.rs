@@ -260,3 +260,34 @@ fn videos_and_the_report_page_show_each_episode() {
         None => {}
     }
 }
+
+#[test]
+fn a_physically_perturbed_recording_replays_with_its_perturbation() {
+    let tmp = tempfile::tempdir().unwrap();
+    let (plain, perturbed) = (tmp.path().join("plain"), tmp.path().join("perturbed"));
+    record(&plain, &["--record", "mcap", "--cameras", "front"]);
+    record(
+        &perturbed,
+        &[
+            "--record",
+            "mcap",
+            "--cameras",
+            "front",
+            "--perturb",
+            "object_mass=2,robot_pose=2",
+        ],
+    );
+    let (file, steps) = recording(&perturbed);
+    // Another world: the state hashes differ from the first step on.
+    assert_ne!(
+        std::fs::read(&file).unwrap(),
+        std::fs::read(recording(&plain).0).unwrap()
+    );
+    let replay = harness(&["replay", file.to_str().unwrap(), "--verify"]);
+    assert!(replay.status.success(), "{}", stderr(&replay));
+    assert!(
+        stdout(&replay).contains(&format!("verified: {steps} steps")),
+        "{}",
+        stdout(&replay)
+    );
+}

@@ -70,12 +70,18 @@ pub fn replay(args: ReplayArgs) -> Result<(), Failure> {
             recorded.state_hashes.len()
         )));
     }
+    // Physical perturbations change the world the actions act on (recordings older than the key
+    // had none).
+    let perturbation = meta.get("perturbation").map_or("", String::as_str);
+    let perturbations = crate::perturb::Perturbations::parse(perturbation)
+        .map_err(|e| Failure::Input(format!("{}: metadata {e}", args.file.display())))?;
     let config = EpisodeConfig {
         sim: SimConfig {
             grasp,
             ..SimConfig::default()
         },
         max_steps: usize::MAX,
+        perturbations,
         ..EpisodeConfig::for_task(task.as_ref(), Some(mode))
     };
     let mut env = Env::new(config, None);
