@@ -384,7 +384,8 @@ fn wiped_marks_disappear_from_the_rendered_board() {
     let task = tasks::find("wipe_whiteboard").unwrap();
     let episode = tasks::episode(task.as_ref(), 0, 0).unwrap();
     for (backend_name, backend) in backends() {
-        let mut renderer = open(backend);
+        // The default look (shadows on the board included), which docs/tasks shows.
+        let mut renderer = open_with(backend, render::RenderOptions::default());
         let mut world = harness::engine::start_world(&episode, SimConfig::default()).unwrap();
         let board = renderer_board_id(&mut renderer, &world);
         let first = render_one(&mut renderer, &world, "front", Outputs::ALL);

@@ -84,6 +84,18 @@ pub enum Command {
     /// One policy under every perturbation factor at stated levels, on the same seeds as an
     /// unperturbed run: success per factor with exact paired McNemar and Holm across factors, a
     /// table and a plot.
+    // The campaign sets its runs' perturbations and folders itself: those run options are hidden
+    // here (and refused if given).
+    #[command(
+        mut_arg("perturb", |a| a.hide(true)),
+        mut_arg("resume", |a| a.hide(true)),
+        mut_arg("shard", |a| a.hide(true)),
+        mut_arg("out", |a| a.help(
+            "The campaign's folder: one run folder per condition (none/, FACTOR=LEVEL/) and \
+             robustness.{md,csv,json,svg}; the same --out again finishes a killed campaign \
+             [default: runs/robustness-<utc>]"
+        )),
+    )]
     Robustness(Box<robustness::RobustnessArgs>),
     /// Join the shards (or resumed parts) of one run into one run folder.
     Merge(merge::MergeArgs),

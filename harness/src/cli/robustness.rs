@@ -16,8 +16,7 @@ use crate::run::{config, execute, output, worker_count, Evaluation};
 
 #[derive(Debug, Args)]
 pub struct RobustnessArgs {
-    /// The experiment every condition runs (the options of `harness run`; --out is the campaign's
-    /// folder, default runs/robustness-<utc>).
+    /// The experiment every condition runs: the options of `harness run`.
     #[command(flatten)]
     pub run: RunArgs,
     /// The factors, comma-separated: names from --perturb's list, or all, visual, physical.
@@ -40,7 +39,11 @@ pub fn conditions(factors: &str, levels: &str) -> Result<Vec<(String, Perturbati
             let item = format!("{}={level}", factor.name());
             let p = Perturbations::parse(&item)
                 .map_err(|e| Failure::Input(format!("--levels {levels}: {e}")))?;
-            out.push((p.to_string(), p));
+            // `--levels 1,1.0` names one condition twice: it runs once.
+            let name = p.to_string();
+            if !out.iter().any(|(n, _)| *n == name) {
+                out.push((name, p));
+            }
         }
     }
     if out.len() == 1 {
@@ -140,4 +143,30 @@ pub fn robustness(args: RobustnessArgs) -> Result<(), Failure> {
         out.display()
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn conditions_run_each_factor_level_once_after_the_unperturbed_run() {
+        let names: Vec<String> = conditions("object_mass,robot_pose", "1, 1.0,2")
+            .unwrap()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "none",
+                "object_mass=1",
+                "robot_pose=1",
+                "object_mass=2",
+                "robot_pose=2"
+            ]
+        );
+        assert!(conditions("object_mass", " , ").is_err());
+        assert!(conditions("object_mass", "3").is_err());
+    }
 }
