@@ -19,7 +19,8 @@ pub struct RobustnessArgs {
     /// The experiment every condition runs: the options of `harness run`.
     #[command(flatten)]
     pub run: RunArgs,
-    /// The factors, comma-separated: names from --perturb's list, or all, visual, physical.
+    /// The factors, comma-separated: names as `harness run --help` lists them under --perturb, or
+    /// all, visual, physical.
     #[arg(long, default_value = "all", value_name = "LIST")]
     pub factors: String,
     /// The levels every factor runs at, comma-separated, each in (0, 2].
