@@ -174,6 +174,10 @@ pub struct Body {
     /// Whether it collides at all; RLBench's non-respondable shapes (e.g. put_rubbish_in_bin's
     /// tomatoes) are seen but pass through everything.
     pub collides: bool,
+    /// Solver substeps per physics step this body needs while it touches others, where more than
+    /// the world's (0: the world's). rapier runs the body's whole contact group at that count, so
+    /// a light body pushed by a heavy one (sweep_to_dustpan's dirt) costs more only while pushed.
+    pub min_solver_iterations: usize,
 }
 
 /// A shape placed in its body's frame.
@@ -318,6 +322,7 @@ impl Body {
             material: Material::Plastic,
             graspable: false,
             collides: true,
+            min_solver_iterations: 0,
         }
     }
 
@@ -357,6 +362,12 @@ impl Body {
 
     pub fn graspable(mut self) -> Body {
         self.graspable = true;
+        self
+    }
+
+    /// At least `n` solver substeps per physics step while it touches others.
+    pub fn with_min_solver_iterations(mut self, n: usize) -> Body {
+        self.min_solver_iterations = n;
         self
     }
 }

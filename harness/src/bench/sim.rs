@@ -11,7 +11,7 @@ use crate::sim::{scenes, SimConfig, World};
 
 #[derive(Debug, Serialize)]
 pub struct SimBenchResult {
-    pub setting: &'static str,
+    pub setting: String,
     pub physics_dt_s: f64,
     pub substeps_per_control_step: usize,
     pub solver_iterations: usize,
@@ -35,7 +35,7 @@ pub struct SimBenchResult {
 pub fn measure(
     repeats: usize,
     seconds: f64,
-    setting: &'static str,
+    setting: String,
     config: SimConfig,
 ) -> Result<SimBenchResult, String> {
     let substeps = config.substeps();
@@ -105,7 +105,7 @@ pub fn measure(
         mean_contact_pairs: (contacts * 100.0).round() / 100.0,
         cube_xy_displacement_m: displacement,
         max_joint_tracking_error_rad: (tracking * 1e4).round() / 1e4,
-        repeats: repeats,
+        repeats,
         simulated_seconds: seconds,
     })
 }

@@ -8,9 +8,12 @@ use super::config::SimConfig;
 use super::convert::{pose_to_rapier, vec_to_rapier};
 use super::world::SimError;
 
+/// `solver_iterations` is the world's count: a body that asks for more gets the difference as
+/// rapier's additional iterations.
 pub(crate) fn insert_body(
     physics: &mut PhysicsWorld,
     body: &tasks::Body,
+    solver_iterations: usize,
 ) -> Result<RigidBodyHandle, SimError> {
     let invalid = |m: String| SimError::InvalidScene(format!("body '{}': {m}", body.name));
     if body.shapes.is_empty() {
@@ -23,9 +26,12 @@ pub(crate) fn insert_body(
         BodyKind::Dynamic => RigidBodyBuilder::dynamic().can_sleep(false),
         BodyKind::Kinematic => RigidBodyBuilder::kinematic_position_based(),
     };
-    let handle = physics
-        .bodies
-        .insert(builder.pose(pose_to_rapier(&body.pose)));
+    let extra = body.min_solver_iterations.saturating_sub(solver_iterations);
+    let handle = physics.bodies.insert(
+        builder
+            .pose(pose_to_rapier(&body.pose))
+            .additional_solver_iterations(extra),
+    );
     let mut shapes = Vec::with_capacity(body.shapes.len());
     for shape in &body.shapes {
         let (shared, fix) = scene_shape(&shape.geometry).map_err(invalid)?;

@@ -37,7 +37,10 @@ pub struct SimConfig {
     pub physics_hz: f64,
     /// Control steps (actions) per simulated second; RLBench's dt = 0.05 s is 20 Hz.
     pub control_hz: f64,
-    /// rapier's substeps per physics step (`num_solver_iterations`).
+    /// rapier's substeps per physics step (`num_solver_iterations`). Fidelity follows the substep's
+    /// length: 2 at 240 Hz (2.1 ms substeps) keep every expert's outcome and the physical-grasp and
+    /// contact tests of 4 (1.0 ms) at half the cost; 1 at 240 Hz lets a friction grasp slip 11 mm
+    /// over a 20 cm lift (README, Benchmarks).
     pub solver_iterations: usize,
     /// Contact softness against dynamic bodies: natural frequency (Hz) and damping ratio. rapier's
     /// default of 30 Hz lets a 20 N grip sink about 12 mm into a 0.2 kg cube; 120 Hz keeps it under 1 mm.
@@ -69,7 +72,7 @@ impl Default for SimConfig {
         SimConfig {
             physics_hz: 240.0,
             control_hz: 20.0,
-            solver_iterations: 4,
+            solver_iterations: 2,
             contact_natural_frequency: 120.0,
             contact_damping_ratio: 5.0,
             grasp: GraspMode::Attach,

@@ -109,6 +109,7 @@ pub const SCENE_SEGMENT_BASE: u32 = 64;
 fn insert_bodies(
     physics: &mut PhysicsWorld,
     scene_bodies: &[tasks::Body],
+    solver_iterations: usize,
 ) -> Result<(Vec<SceneBody>, HashMap<String, usize>), SimError> {
     let mut bodies = Vec::with_capacity(scene_bodies.len());
     let mut body_index = HashMap::new();
@@ -119,7 +120,7 @@ fn insert_bodies(
                 body.name
             )));
         }
-        let handle = super::build::insert_body(physics, body)?;
+        let handle = super::build::insert_body(physics, body, solver_iterations)?;
         bodies.push(SceneBody {
             name: body.name.clone(),
             handle,
@@ -144,7 +145,8 @@ impl World {
         )
         .map_err(SimError::InvalidScene)?;
 
-        let (bodies, body_index) = insert_bodies(&mut physics, &scene.bodies)?;
+        let (bodies, body_index) =
+            insert_bodies(&mut physics, &scene.bodies, config.solver_iterations)?;
 
         let mut joints = Vec::new();
         let mut sockets = Vec::new();

@@ -35,6 +35,10 @@ const DIRT: [[f64; 2]; 5] = [
 /// RLBench's dirt weighs 4.9e-7 kg; a body a million times lighter than the broom that pushes it
 /// makes the contact solver fling it off the table, so each bit weighs a gram here.
 const DIRT_MASS: f64 = 0.001;
+/// Even at a gram, the dirt squeezed between the broom's head and the table needs 4 solver substeps
+/// per physics step (the world's default is fewer): with 2, 3 of 25 episodes flung a bit of dirt at
+/// over 150 m/s.
+const DIRT_SOLVER_ITERATIONS: usize = 4;
 const TOOL_QUAT: [f64; 4] = [-0.1228, 0.6964, 0.6964, 0.1228];
 const TILT: f64 = -23.9 * std::f64::consts::PI / 180.0;
 
@@ -110,6 +114,7 @@ impl Task for SweepToDustpan {
                 )
                 .with_mass(DIRT_MASS)
                 .with_friction(0.5)
+                .with_min_solver_iterations(DIRT_SOLVER_ITERATIONS)
                 .with_color([0.46, 0.31, 0.31, 1.0]),
             );
             success.push(Condition::Detected {

@@ -87,6 +87,7 @@ impl Task for ToiletSeatDown {
             material: Material::Paint,
             graspable: false,
             collides: true,
+            min_solver_iterations: 0,
         };
         let seat_pose = Isometry3::translation(
             SEAT_DOWN_CENTRE[0],

@@ -56,6 +56,10 @@ pub struct SimBenchArgs {
     /// Simulated seconds per repeat (the anchors use 5 s).
     #[arg(long, default_value_t = 5.0)]
     pub seconds: f64,
+    /// Also measure the anchor setting at each of these rapier solver iteration counts (its
+    /// substeps per physics step), comma-separated: what each costs and how well it tracks.
+    #[arg(long, value_name = "LIST", value_delimiter = ',')]
+    pub solver_iterations: Vec<usize>,
     /// Print JSON instead of a table.
     #[arg(long)]
     pub json: bool,
@@ -72,26 +76,39 @@ pub fn run(command: BenchCommand) -> Result<(), Failure> {
                     "--repeats must be >= 1 and --seconds > 0".to_string(),
                 ));
             }
+            // The anchors' dt of 2 ms is about the default's substep (240 Hz, 2 substeps of
+            // 2.1 ms): one solver substep per step keeps the fidelity the default has.
             let anchor = SimConfig {
                 physics_hz: 500.0,
+                solver_iterations: 1,
                 ..SimConfig::default()
             };
-            let results = [
-                measure_sim(
-                    args.repeats,
-                    args.seconds,
-                    "anchor: dt 2 ms, 25 substeps (as PyBullet and MuJoCo)",
-                    anchor,
-                )
-                .map_err(Failure::Negative)?,
-                measure_sim(
-                    args.repeats,
-                    args.seconds,
-                    "harness default",
-                    SimConfig::default(),
-                )
-                .map_err(Failure::Negative)?,
+            if args.solver_iterations.contains(&0) {
+                return Err(Failure::Input(
+                    "--solver-iterations: each count must be >= 1".to_string(),
+                ));
+            }
+            let mut settings = vec![
+                (
+                    "anchor: dt 2 ms, 25 steps per control step (as PyBullet and MuJoCo), 1 solver substep".to_string(),
+                    anchor.clone(),
+                ),
+                ("harness default".to_string(), SimConfig::default()),
             ];
+            for &n in &args.solver_iterations {
+                settings.push((
+                    format!("anchor with {n} solver iterations"),
+                    SimConfig {
+                        solver_iterations: n,
+                        ..anchor.clone()
+                    },
+                ));
+            }
+            let results = settings
+                .into_iter()
+                .map(|(label, config)| measure_sim(args.repeats, args.seconds, label, config))
+                .collect::<Result<Vec<SimBenchResult>, String>>()
+                .map_err(Failure::Negative)?;
             let peak_rss = crate::bench::peak_rss_mib();
             if args.json {
                 let out = serde_json::json!({ "results": results, "peak_rss_mib": peak_rss });
