@@ -225,8 +225,71 @@ fn bench_sim_reports_rates_with_their_settings() {
         assert!(r["substeps_per_control_step"].as_u64().unwrap() >= 1);
     }
     assert_eq!(results[0]["substeps_per_control_step"], 25);
+    assert_eq!(results[0]["solver_iterations"], 1);
     let output = harness(&["bench", "sim", "--repeats", "0"]);
     assert_eq!(output.status.code(), Some(2));
+    // --solver-iterations adds the anchor setting at each count.
+    let report = json(&[
+        "bench",
+        "sim",
+        "--repeats",
+        "1",
+        "--seconds",
+        "0.2",
+        "--solver-iterations",
+        "2,3",
+        "--json",
+    ]);
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 4);
+    assert_eq!(results[2]["solver_iterations"], 2);
+    assert_eq!(results[3]["solver_iterations"], 3);
+    assert_eq!(results[3]["physics_dt_s"], results[0]["physics_dt_s"]);
+    let output = harness(&["bench", "sim", "--solver-iterations", "0"]);
+    assert_eq!(output.status.code(), Some(2));
+}
+
+#[test]
+fn bench_sweep_times_whole_runs_in_their_own_processes() {
+    let tmp = tempfile::tempdir().unwrap();
+    let report = json(&[
+        "bench",
+        "sweep",
+        "--modes",
+        "expert,record",
+        "--task",
+        "close_box",
+        "--trials",
+        "2",
+        "--workers",
+        "2",
+        "--out",
+        tmp.path().to_str().unwrap(),
+        "--json",
+    ]);
+    let results = report["results"].as_array().unwrap();
+    assert_eq!(results.len(), 2);
+    for r in results {
+        assert_eq!(r["episodes"], 2);
+        assert_eq!(r["successes"], 2, "the expert solves close_box: {r}");
+        assert!(r["wall_s"].as_f64().unwrap() > 0.0);
+        assert!(r["peak_rss_mib"].as_f64().unwrap() > 1.0, "{r}");
+    }
+    assert_eq!(results[1]["mode"], "record");
+    // The recording sweep wrote its MCAP files: it really rendered and recorded.
+    let recorded = std::fs::read_dir(tmp.path().join("record-0/episodes"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension() == Some("mcap".as_ref()))
+        .count();
+    assert_eq!(recorded, 2);
+    // A run that fails is an error quoting the run's own message.
+    let output = harness(&["bench", "sweep", "--modes", "expert", "--task", "nope"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(
+        stderr(&output).contains("unknown task 'nope'"),
+        "{}",
+        stderr(&output)
+    );
 }
 
 #[test]

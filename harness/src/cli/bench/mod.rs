@@ -3,6 +3,7 @@
 
 pub mod episode;
 pub mod policy;
+pub mod sweep;
 
 use clap::{Args, Subcommand};
 
@@ -28,6 +29,10 @@ pub enum BenchCommand {
     /// parameter counts and the policy rates with a full re-plan every step and with chunks:
     /// `harness bench policy --policy mind --config tiny|small|base`.
     Policy(policy::PolicyBenchArgs),
+    /// Whole sweeps as users run them (`harness run --task all --trials 25 --workers 2`): the
+    /// expert, the expert recording MCAP, and MinD, each in its own process; wall time,
+    /// episodes/hour and peak RSS. `--binary OLD --binary NEW` interleaves two builds.
+    Sweep(sweep::SweepBenchArgs),
 }
 
 #[derive(Debug, Args)]
@@ -70,6 +75,7 @@ pub fn run(command: BenchCommand) -> Result<(), Failure> {
         BenchCommand::Render(args) => bench_render(&args),
         BenchCommand::Episode(args) => episode::bench_episode(&args),
         BenchCommand::Policy(args) => policy::bench_policy(&args),
+        BenchCommand::Sweep(args) => sweep::bench_sweep(&args),
         BenchCommand::Sim(args) => {
             if args.repeats == 0 || !(args.seconds.is_finite() && args.seconds > 0.0) {
                 return Err(Failure::Input(
