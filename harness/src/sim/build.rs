@@ -8,6 +8,12 @@ use super::config::SimConfig;
 use super::convert::{pose_to_rapier, vec_to_rapier};
 use super::world::SimError;
 
+/// Collision groups: the robot's colliders are members of `ROBOT_GROUP` only, fixed scene bodies'
+/// of `FIXED_SCENE_GROUP` only, everything else of all; see `robot::collision_filter` for the pairs
+/// this leaves out.
+pub(crate) const ROBOT_GROUP: Group = Group::GROUP_1;
+pub(crate) const FIXED_SCENE_GROUP: Group = Group::GROUP_2;
+
 /// `solver_iterations` is the world's count: a body that asks for more gets the difference as
 /// rapier's additional iterations.
 pub(crate) fn insert_body(
@@ -68,6 +74,15 @@ pub(crate) fn insert_body(
             .restitution(body.restitution as f32)
             // A non-colliding body keeps its shape for rendering and sensor queries only.
             .sensor(!body.collides);
+        let collider = if body.kind == BodyKind::Fixed {
+            collider.collision_groups(InteractionGroups::new(
+                FIXED_SCENE_GROUP,
+                Group::ALL,
+                InteractionTestMode::And,
+            ))
+        } else {
+            collider
+        };
         physics
             .colliders
             .insert_with_parent(collider, handle, &mut physics.bodies);

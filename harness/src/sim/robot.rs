@@ -42,6 +42,14 @@ pub struct PandaSim {
     pub bodies: Vec<RigidBodyHandle>,
 }
 
+/// Arm joints farther than this from both of their limits have the limit constraint switched off
+/// (rad). rapier builds one for every limited joint every substep, each with a solve against the
+/// arm's mass matrix, and away from the limit it does nothing: its impulse bounds are zero until
+/// the joint is past the limit, and it clips the motor's velocity only within one substep's travel
+/// of it. Leaving it out there changes no outcome and saves a tenth of a physics step; 0.1 rad in
+/// one 4 ms physics step is 25 rad/s, ten times the Panda's fastest joint.
+const LIMIT_MARGIN: f32 = 0.1;
+
 /// Friction of the finger pads and of the other links.
 const PAD_FRICTION: f32 = 1.0;
 const LINK_FRICTION: f32 = 0.5;
@@ -122,6 +130,26 @@ fn joint_data(
     Ok((data, joint_axis, coord))
 }
 
+/// How the robot's colliders meet others ([`super::build::ROBOT_GROUP`]): not each other (the
+/// arm's self-contacts are off, its links overlap at the joints; the group drops those pairs before
+/// the narrow phase); and the link the first joint turns (`turns_above_base`), which only spins
+/// about the vertical axis through the fixed base, not the fixed scene bodies. Its collision
+/// capsule reaches 6 cm into the table under the base in every scene: the contact could never push
+/// (the link cannot move vertically) but cost a multibody contact constraint every substep.
+fn collision_filter(collider: ColliderBuilder, turns_above_base: bool) -> ColliderBuilder {
+    use super::build::{FIXED_SCENE_GROUP, ROBOT_GROUP};
+    let filter = if turns_above_base {
+        Group::ALL ^ ROBOT_GROUP ^ FIXED_SCENE_GROUP
+    } else {
+        Group::ALL ^ ROBOT_GROUP
+    };
+    collider.collision_groups(InteractionGroups::new(
+        ROBOT_GROUP,
+        filter,
+        InteractionTestMode::And,
+    ))
+}
+
 /// The collision shapes of the links merged into `link`'s body, attached to `handle` (massless:
 /// the body's mass is the links' inertials), finger pads with their own friction.
 fn add_colliders(
@@ -133,6 +161,10 @@ fn add_colliders(
     bodies: &mut RigidBodySet,
     colliders: &mut ColliderSet,
 ) -> Result<(), String> {
+    let first_joint = model
+        .joint_id(panda::ARM_JOINTS[0])
+        .ok_or("the model has no first arm joint")?;
+    let turns_above_base = model.joints[first_joint].child == link;
     for other in (0..model.links.len()).filter(|&l| owner[l] == link) {
         let is_finger = model.links[other].name.contains("finger");
         for collision in &model.links[other].collisions {
@@ -147,6 +179,7 @@ fn add_colliders(
                 } else {
                     LINK_FRICTION
                 });
+            let collider = collision_filter(collider, turns_above_base);
             colliders.insert_with_parent(collider, handle, bodies);
         }
     }
@@ -337,6 +370,13 @@ impl PandaSim {
         for (i, slot) in self.arm.iter().enumerate() {
             let link_id = slot.link;
             let link = mb.link_mut(link_id).expect("arm link");
+            let limits = link.joint.data.limits[slot.axis as usize];
+            let q = link.joint.coords()[slot.coord];
+            let near_a_limit = q < limits.min + LIMIT_MARGIN || q > limits.max - LIMIT_MARGIN;
+            link.joint
+                .data
+                .limit_axes
+                .set(JointAxesMask::from(slot.axis), near_a_limit);
             link.joint.data.set_motor(
                 slot.axis,
                 position[i] as f32,
