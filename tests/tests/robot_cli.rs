@@ -264,7 +264,7 @@ fn bench_sweep_times_whole_runs_in_their_own_processes() {
         "--workers",
         "2",
         "--out",
-        tmp.path().to_str().unwrap(),
+        tmp.path().join("sweeps").to_str().unwrap(),
         "--json",
     ]);
     let results = report["results"].as_array().unwrap();
@@ -277,7 +277,7 @@ fn bench_sweep_times_whole_runs_in_their_own_processes() {
     }
     assert_eq!(results[1]["mode"], "record");
     // The recording sweep wrote its MCAP files: it really rendered and recorded.
-    let recorded = std::fs::read_dir(tmp.path().join("record-0/episodes"))
+    let recorded = std::fs::read_dir(tmp.path().join("sweeps/record-0/episodes"))
         .unwrap()
         .filter(|e| e.as_ref().unwrap().path().extension() == Some("mcap".as_ref()))
         .count();

@@ -142,7 +142,10 @@ pub fn bench_sweep(args: &SweepBenchArgs) -> Result<(), Failure> {
     };
     let temporary;
     let root = match &args.out {
-        Some(dir) => dir.clone(),
+        Some(dir) => {
+            std::fs::create_dir_all(dir).map_err(|e| Failure::io(dir, e))?;
+            dir.clone()
+        }
         None => {
             temporary = tempfile_dir()?;
             temporary.clone()
