@@ -19,8 +19,8 @@ pub enum SweepMode {
     Expert,
     /// The expert recording every episode to MCAP: the cameras rendered every step and written.
     Record,
-    /// The shipped MinD checkpoint on the CPU: front camera rendered every step, the policy's
-    /// inference on top.
+    /// The shipped MinD checkpoint on the CPU, in the default look: the run's cameras (front and
+    /// wrist) rendered every step, the policy's inference on top.
     Mind,
 }
 
