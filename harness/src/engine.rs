@@ -401,10 +401,15 @@ impl Env {
     /// Simulated seconds and control periods since the episode settled.
     pub fn elapsed(&self) -> (f64, usize) {
         match &self.active {
-            Some(a) => (
-                a.world.time() - a.settled_time,
-                ((a.world.physics_steps() - a.settled_steps) as usize) / a.world.config.substeps(),
-            ),
+            Some(a) => {
+                // From the step count, not a difference of two times: the figure then depends
+                // only on the episode's own steps (a Python env and the CLI write equal rows).
+                let steps = a.world.physics_steps() - a.settled_steps;
+                (
+                    steps as f64 * a.world.config.physics_dt(),
+                    steps as usize / a.world.config.substeps(),
+                )
+            }
             None => (0.0, 0),
         }
     }
