@@ -380,19 +380,28 @@ const MAYBE_NAN: [&str; 7] = [
     "policy_ms_per_step",
 ];
 
-fn record_from_json(text: &str) -> Result<EpisodeRecord, serde_json::Error> {
-    let mut value: serde_json::Value = serde_json::from_str(text)?;
-    let mut not_numbers = Vec::new();
+/// An episode from the JSON Python writes. The time and rate columns come as the strings of
+/// Python's `repr` (null for NaN): serde_json reads a JSON number only to within a unit in the
+/// last place, and Rust's `str::parse` reads `repr` exactly, so a Python evaluation's row equals
+/// the CLI's bit for bit.
+fn record_from_json(text: &str) -> Result<EpisodeRecord, String> {
+    let mut value: serde_json::Value = serde_json::from_str(text).map_err(|e| e.to_string())?;
+    let mut exact: Vec<(&str, f64)> = Vec::new();
     if let Some(fields) = value.as_object_mut() {
         for key in MAYBE_NAN {
-            if fields.get(key).is_some_and(|v| v.is_null()) {
-                fields.insert(key.to_string(), serde_json::json!(0.0));
-                not_numbers.push(key);
-            }
+            let number = match fields.get(key) {
+                Some(serde_json::Value::Null) => f64::NAN,
+                Some(serde_json::Value::String(text)) => text
+                    .parse()
+                    .map_err(|_| format!("{key}: '{text}' is not a number"))?,
+                _ => continue,
+            };
+            fields.insert(key.to_string(), serde_json::json!(0.0));
+            exact.push((key, number));
         }
     }
-    let mut record: EpisodeRecord = serde_json::from_value(value)?;
-    for key in not_numbers {
+    let mut record: EpisodeRecord = serde_json::from_value(value).map_err(|e| e.to_string())?;
+    for (key, number) in exact {
         let field = match key {
             "sim_time_s" => &mut record.sim_time_s,
             "wall_time_s" => &mut record.wall_time_s,
@@ -402,7 +411,7 @@ fn record_from_json(text: &str) -> Result<EpisodeRecord, serde_json::Error> {
             "render_ms_per_step" => &mut record.render_ms_per_step,
             _ => &mut record.policy_ms_per_step,
         };
-        *field = f64::NAN;
+        *field = number;
     }
     Ok(record)
 }

@@ -67,14 +67,26 @@ def evaluate(
                     action_mode=env.action_mode,
                 )
                 # JSON has no NaN: a rate of an episode without steps goes as null.
-                writer.write(json.dumps({k: _number_or_none(v) for k, v in record.items()}))
+                writer.write(json.dumps({k: _column(k, v) for k, v in record.items()}))
         return writer.finish()
     finally:
         env.close()
 
 
-def _number_or_none(value):
-    return None if isinstance(value, float) and math.isnan(value) else value
+# The time and rate columns travel as `repr` strings (None for NaN): the writer parses those
+# exactly, where a JSON number may come back a unit in the last place off.
+_FLOAT_COLUMNS = {
+    "sim_time_s", "wall_time_s", "policy_hz", "control_hz", "sim_ms_per_step",
+    "render_ms_per_step", "policy_ms_per_step",
+}
+
+
+def _column(key, value):
+    if isinstance(value, float) and math.isnan(value):
+        return None
+    if key in _FLOAT_COLUMNS and isinstance(value, (int, float)):
+        return repr(float(value))
+    return value
 
 
 def _episode(env, policy, episode_seed):
