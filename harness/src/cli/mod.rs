@@ -5,6 +5,7 @@ pub mod bench;
 pub mod checkpoint;
 pub mod collect;
 pub mod compare;
+pub mod export;
 pub mod list;
 pub mod merge;
 pub mod nightly;
@@ -66,6 +67,9 @@ pub enum Command {
     /// Expert demonstrations for training: per-step frames, robot state, actions in every action
     /// mode and keyframe flags, one folder per episode.
     Collect(collect::CollectArgs),
+    /// A collected dataset in LeRobot's format (v3.0 or v2.1; AV1 video or PNG frames), for
+    /// training other policies on the harness's tasks.
+    Export(export::ExportArgs),
     /// Co-train MinD on collected demonstrations (video, action and alignment losses), with a
     /// loss log, a plot, checkpoints and --resume.
     Train(mind::training::TrainArgs),
@@ -143,6 +147,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Run(args)) => run::run(*args),
         Some(Command::Merge(args)) => merge::merge(args),
         Some(Command::Collect(args)) => collect::collect(args),
+        Some(Command::Export(args)) => export::export(args),
         Some(Command::Train(args)) => train::train(args),
         Some(Command::Serve(args)) => serve::serve(args),
         Some(Command::Checkpoint(args)) => checkpoint::checkpoint(args),

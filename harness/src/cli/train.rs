@@ -1,12 +1,61 @@
-//! `harness train`: MinD co-trained on demonstrations (the loop is `mind::training`).
+//! `harness train`: MinD co-trained on demonstrations (the loop is `mind::training`). A `--data`
+//! folder may also be a LeRobot dataset: it is converted once into the harness's format under
+//! `--out` (`lerobot-import/`), and reused on `--resume` while its `meta/info.json` is unchanged.
+
+use std::path::{Path, PathBuf};
 
 use mind::training::{TrainArgs, TrainError};
 
 use crate::failure::Failure;
 
-pub fn train(args: TrainArgs) -> Result<(), Failure> {
+pub fn train(mut args: TrainArgs) -> Result<(), Failure> {
+    let count = args.data.len();
+    for (i, dir) in args.data.iter_mut().enumerate() {
+        if lerobot_format::is_lerobot_dataset(dir) {
+            let name = match count {
+                1 => PathBuf::from("lerobot-import"),
+                _ => PathBuf::from(format!("lerobot-import-{i}")),
+            };
+            *dir = import(dir, &args.out.join(name))?;
+        }
+    }
     mind::training::train(args).map_err(|e| match e {
         TrainError::Input(m) => Failure::Input(m),
         TrainError::Negative(m) => Failure::Negative(m),
     })
+}
+
+const STAMP: &str = "imported-from.json";
+
+fn import(src: &Path, dst: &Path) -> Result<PathBuf, Failure> {
+    let info_path = src.join("meta/info.json");
+    let info = std::fs::read_to_string(&info_path)
+        .map_err(|e| Failure::Input(format!("--data {}: {e}", info_path.display())))?;
+    let stamp = serde_json::json!({"source": src.display().to_string(), "info": info}).to_string();
+    if std::fs::read_to_string(dst.join(STAMP)).is_ok_and(|s| s == stamp) {
+        tracing::info!(
+            "--data {}: reusing its import in {}",
+            src.display(),
+            dst.display()
+        );
+        return Ok(dst.to_path_buf());
+    }
+    if dst.exists() {
+        std::fs::remove_dir_all(dst).map_err(|e| Failure::io(dst, e))?;
+    }
+    let summary = lerobot_format::import(src, dst).map_err(|e| match e {
+        lerobot_format::Error::Input(m) => Failure::Input(format!("--data: {m}")),
+        lerobot_format::Error::Io(m) => Failure::Io(m),
+    })?;
+    std::fs::write(dst.join(STAMP), stamp).map_err(|e| Failure::io(&dst.join(STAMP), e))?;
+    eprintln!(
+        "--data {}: LeRobot dataset, {} episodes and {} frames ({}, cameras {}) converted into {}",
+        src.display(),
+        summary.episodes,
+        summary.frames,
+        summary.action_mode.name(),
+        summary.cameras.join(","),
+        dst.display()
+    );
+    Ok(dst.to_path_buf())
 }
