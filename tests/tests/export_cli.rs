@@ -1,6 +1,6 @@
 //! `harness export --format lerobot` through the binary: both layouts, AV1 and PNG frames, each
 //! read back by Python's own libraries (pyarrow, pandas, PyAV) when CI provides them
-//! (`HARNESS_PYTHON`); bad input; and the round trip through `harness train --data`.
+//! (`HARNESS_PYTHON`); bad input; and the round trip of all four through `harness train --data`.
 
 use std::path::Path;
 
@@ -156,7 +156,14 @@ fn exports_read_back_in_python_and_train_after_import() {
     );
 
     // The round trip: train on the PNG exports; the imported steps are the collected ones.
-    for (dataset, mode) in [(&v3_png, "joint_position"), (&v21_png, "ee_pose")] {
+    // PNG frames come back as the same bytes; AV1 frames (decoded by rav1d) within the codec's
+    // tolerance of the originals: a mean absolute error of at most 4 levels per frame.
+    for (dataset, mode, lossless) in [
+        (&v3_png, "joint_position", true),
+        (&v21_png, "ee_pose", true),
+        (&v3_av1, "ee_pose", false),
+        (&v21_av1, "ee_pose", false),
+    ] {
         let ckpt = tmp.path().join(format!(
             "ckpt-{}",
             dataset.file_name().unwrap().to_str().unwrap()
@@ -225,11 +232,28 @@ fn exports_read_back_in_python_and_train_after_import() {
                         .unwrap()
                     };
                     let step = x["step"].as_u64().unwrap() as usize;
-                    assert_eq!(
-                        png(&demos, a, step),
-                        png(&imported, b, k),
-                        "step {k}: {camera} frame"
-                    );
+                    let (original, copy) = (png(&demos, a, step), png(&imported, b, k));
+                    if lossless {
+                        assert_eq!(original, copy, "step {k}: {camera} frame");
+                    } else {
+                        let pixels = |bytes: &[u8]| {
+                            let path = tmp.path().join("frame.png");
+                            std::fs::write(&path, bytes).unwrap();
+                            results::png::read_rgb(&path).unwrap().2
+                        };
+                        let (p, q) = (pixels(&original), pixels(&copy));
+                        assert_eq!(p.len(), q.len());
+                        let error = p
+                            .iter()
+                            .zip(&q)
+                            .map(|(a, b)| a.abs_diff(*b) as f64)
+                            .sum::<f64>()
+                            / p.len() as f64;
+                        assert!(
+                            error <= 4.0,
+                            "step {k}: {camera} frame off by {error:.2} on average"
+                        );
+                    }
                 }
             }
         }
@@ -242,19 +266,4 @@ fn exports_read_back_in_python_and_train_after_import() {
             stderr(&output)
         );
     }
-    let video = harness(&[
-        "train",
-        "--data",
-        v3_av1.to_str().unwrap(),
-        "--out",
-        tmp.path().join("ckpt-av1").to_str().unwrap(),
-        "--steps",
-        "1",
-    ]);
-    assert_eq!(video.status.code(), Some(2), "{}", stderr(&video));
-    assert!(
-        stderr(&video).contains("--video none"),
-        "{}",
-        stderr(&video)
-    );
 }

@@ -31,7 +31,7 @@ pub enum VideoCodec {
     /// AV1 in MP4, yuv420p (LeRobot's default codec), encoded by rav1e.
     Av1,
     /// No video: each frame as PNG inside the parquet files (LeRobot's `image` features);
-    /// lossless, larger, and what `harness train --data` can read back.
+    /// lossless and about 7x larger.
     None,
 }
 

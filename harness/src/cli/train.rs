@@ -43,19 +43,22 @@ fn import(src: &Path, dst: &Path) -> Result<PathBuf, Failure> {
     if dst.exists() {
         std::fs::remove_dir_all(dst).map_err(|e| Failure::io(dst, e))?;
     }
+    let started = std::time::Instant::now();
     let summary = lerobot_format::import(src, dst).map_err(|e| match e {
         lerobot_format::Error::Input(m) => Failure::Input(format!("--data: {m}")),
         lerobot_format::Error::Io(m) => Failure::Io(m),
     })?;
     std::fs::write(dst.join(STAMP), stamp).map_err(|e| Failure::io(&dst.join(STAMP), e))?;
     eprintln!(
-        "--data {}: LeRobot dataset, {} episodes and {} frames ({}, cameras {}) converted into {}",
+        "--data {}: LeRobot dataset, {} episodes and {} frames ({}, cameras {}) converted into {} \
+         in {:.1} s",
         src.display(),
         summary.episodes,
         summary.frames,
         summary.action_mode.name(),
         summary.cameras.join(","),
-        dst.display()
+        dst.display(),
+        started.elapsed().as_secs_f64()
     );
     Ok(dst.to_path_buf())
 }

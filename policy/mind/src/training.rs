@@ -55,8 +55,8 @@ pub enum Ablation {
 #[derive(Debug, Args)]
 pub struct TrainArgs {
     /// Dataset folders written by `harness collect` (repeatable); all in one action mode. A LeRobot
-    /// dataset (v3.0 or v2.1, frames stored as images, as `harness export --video none` writes
-    /// them) is converted into `--out`/lerobot-import first.
+    /// dataset (v3.0 or v2.1, frames as PNG or AV1, such as `harness export` writes) is converted
+    /// into `--out`/lerobot-import first.
     #[arg(long = "data", value_name = "DIR", required = true)]
     pub data: Vec<PathBuf>,
     /// The preset to train: tiny, small or base.

@@ -1,5 +1,6 @@
 //! LeRobot → `harness-demos/1`, so that `harness train` reads a LeRobot dataset as it reads its
-//! own: v3.0 or v2.1, a `front` camera stored as images (PNG) in the parquet files,
+//! own: v3.0 or v2.1, a `front` camera stored as images (PNG) in the parquet files
+//! (or as AV1 video, decoded by `import_video`),
 //! `observation.state` in the harness's layout (7 joints and the gripper opening) and `action` in
 //! one of the harness's modes, recognised by the features' names (what `harness export` writes).
 //! The TCP pose MinD also reads comes from `harness.tcp_pose` where the dataset has it, and
@@ -99,6 +100,7 @@ pub fn import(src: &Path, dst: &Path) -> Result<ImportSummary, Error> {
         ))
     })?;
     let mut cameras = Vec::new();
+    let mut video_cameras = Vec::new();
     let mut side = 0u32;
     for (key, feature) in features {
         let Some(camera) = key.strip_prefix("observation.images.") else {
@@ -106,12 +108,7 @@ pub fn import(src: &Path, dst: &Path) -> Result<ImportSummary, Error> {
         };
         match feature["dtype"].as_str() {
             Some("image") => {}
-            Some("video") => {
-                return Err(bad(format!(
-                    "{key} is stored as video, which the harness cannot decode yet; export with \
-                     `--video none` (or re-encode the dataset's frames as images)"
-                )))
-            }
+            Some("video") => video_cameras.push(camera.to_string()),
             other => return Err(bad(format!("{key} has dtype {other:?}"))),
         }
         let shape: Vec<u64> = feature["shape"]
@@ -131,6 +128,11 @@ pub fn import(src: &Path, dst: &Path) -> Result<ImportSummary, Error> {
             "no observation.images.front; MinD trains on the front camera (the dataset has {cameras:?})"
         )));
     }
+    let image_cameras: Vec<String> = cameras
+        .iter()
+        .filter(|c| !video_cameras.contains(c))
+        .cloned()
+        .collect();
     let tasks = read_tasks(src)?;
     let harness_meta: Option<Value> = std::fs::read_to_string(src.join("meta/harness.json"))
         .ok()
@@ -138,7 +140,7 @@ pub fn import(src: &Path, dst: &Path) -> Result<ImportSummary, Error> {
 
     let mut episodes: BTreeMap<i64, Vec<Row>> = BTreeMap::new();
     for path in data_files(&src.join("data"))? {
-        read_rows(&path, &cameras, &mut episodes)?;
+        read_rows(&path, &image_cameras, &mut episodes)?;
     }
     if episodes.is_empty() {
         return Err(input_error(&src.join("data"), "no frames"));
@@ -159,6 +161,7 @@ pub fn import(src: &Path, dst: &Path) -> Result<ImportSummary, Error> {
         episodes: Vec::new(),
     };
     let mut frames = 0;
+    let mut lengths = BTreeMap::new();
     for (episode_index, mut rows) in episodes {
         rows.sort_by_key(|r| r.frame_index);
         let about = harness_meta.as_ref().and_then(|m| {
@@ -198,13 +201,24 @@ pub fn import(src: &Path, dst: &Path) -> Result<ImportSummary, Error> {
         write_episode(
             &dst.join(&episode.dir),
             &cameras,
+            &image_cameras,
             &rows,
             mode,
             fps,
             episode.success,
         )?;
         frames += rows.len();
+        lengths.insert(episode_index, rows.len());
         manifest.episodes.push(episode);
+    }
+    for camera in &video_cameras {
+        let at = crate::import_video::Target {
+            dst,
+            fps,
+            side,
+            lengths: &lengths,
+        };
+        crate::import_video::frames(src, &info, camera, &at)?;
     }
     write_manifest(dst, &manifest).map_err(|e| io_error(&dst.join("manifest.json"), e))?;
     Ok(ImportSummary {
@@ -257,7 +271,7 @@ fn read_tasks(src: &Path) -> Result<BTreeMap<i64, String>, Error> {
 }
 
 /// Every parquet file under `data/`, in path order (chunk, then file or episode).
-fn data_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
+pub(crate) fn data_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
     let mut files = Vec::new();
     let chunks = std::fs::read_dir(dir).map_err(|e| input_error(dir, e))?;
     for chunk in chunks.flatten() {
@@ -273,7 +287,7 @@ fn data_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
     Ok(files)
 }
 
-fn batches(path: &Path) -> Result<Vec<RecordBatch>, Error> {
+pub(crate) fn batches(path: &Path) -> Result<Vec<RecordBatch>, Error> {
     let file = File::open(path).map_err(|e| input_error(path, e))?;
     let reader = ParquetRecordBatchReaderBuilder::try_new(file)
         .and_then(|b| b.build())
@@ -283,7 +297,7 @@ fn batches(path: &Path) -> Result<Vec<RecordBatch>, Error> {
         .map_err(|e| input_error(path, e))
 }
 
-fn ints(array: &ArrayRef) -> Result<Vec<i64>, String> {
+pub(crate) fn ints(array: &ArrayRef) -> Result<Vec<i64>, String> {
     array
         .as_primitive_opt::<Int64Type>()
         .map(|a| a.values().to_vec())
@@ -399,9 +413,12 @@ fn robot_state(row: &Row, gripper_open: bool) -> RobotState {
     }
 }
 
+/// Writes an episode's steps and the frames of `image_cameras` (the parquet's own), and a folder
+/// for every camera.
 fn write_episode(
     dir: &Path,
     cameras: &[String],
+    image_cameras: &[String],
     rows: &[Row],
     mode: ActionMode,
     fps: f64,
@@ -429,7 +446,7 @@ fn write_episode(
                 ),
             ));
         }
-        for (camera, png) in cameras.iter().zip(&row.images) {
+        for (camera, png) in image_cameras.iter().zip(&row.images) {
             let path = dir.join(camera).join(format!("{k:06}.png"));
             std::fs::write(&path, png).map_err(|e| io_error(&path, e))?;
         }

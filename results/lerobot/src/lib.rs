@@ -15,11 +15,14 @@
 //! task name, variation, seed and outcome, the renderer's look); LeRobot ignores it and an import
 //! restores it.
 
+mod av1_decode;
 mod episode;
 mod export;
 mod features;
 mod import;
+mod import_video;
 mod layout;
+mod mp4;
 mod stats;
 mod table;
 mod video;
