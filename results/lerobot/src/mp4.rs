@@ -113,6 +113,14 @@ fn read_track(file: &[u8], mdia: &[u8]) -> Result<(String, Vec<Sample>), String>
     let stsz = child(stbl, b"stsz").ok_or("no stsz")?;
     let uniform = be32(stsz, 4).ok_or("short stsz")?;
     let count = be32(stsz, 8).ok_or("short stsz")? as usize;
+    // Every sample takes at least a byte of the file: a larger count is a corrupt table, and
+    // must not size an allocation.
+    if count > file.len() {
+        return Err(format!(
+            "stsz claims {count} samples in a {}-byte file",
+            file.len()
+        ));
+    }
     let sizes: Vec<u32> = match uniform {
         0 => (0..count)
             .map(|i| be32(stsz, 12 + 4 * i).ok_or("short stsz"))
@@ -144,8 +152,11 @@ fn read_track(file: &[u8], mdia: &[u8]) -> Result<(String, Vec<Sample>), String>
         .ok_or("short stts")?;
     let mut times = Vec::with_capacity(count);
     let mut t = 0u64;
-    for (samples, delta) in deltas {
+    'runs: for (samples, delta) in deltas {
         for _ in 0..samples {
+            if times.len() == count {
+                break 'runs;
+            }
             times.push(t as f64 / timescale);
             t += delta as u64;
         }
@@ -178,4 +189,69 @@ fn read_track(file: &[u8], mdia: &[u8]) -> Result<(String, Vec<Sample>), String>
         return Err(format!("{} of {count} samples placed", samples.len()));
     }
     Ok((codec, samples))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::episode::Image;
+    use crate::video::Av1File;
+
+    /// A small xorshift, so the cases are the same on every run.
+    fn next(state: &mut u64) -> u64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        *state
+    }
+
+    #[test]
+    fn reads_its_own_files_and_survives_corrupt_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("v.mp4");
+        let mut file = Av1File::create(&path, 16, 20, (100, 10, 2)).unwrap();
+        let images: Vec<Image> = (0..5)
+            .map(|i| Image {
+                png: Vec::new(),
+                rgb: vec![(i * 40) as u8; 16 * 16 * 3],
+            })
+            .collect();
+        file.append(&images).unwrap();
+        file.finish().unwrap();
+        let track = video_track(&path).unwrap();
+        assert_eq!(track.codec, "av01");
+        let times: Vec<f64> = track.samples.iter().map(|s| s.time).collect();
+        assert_eq!(times, [0.0, 0.05, 0.1, 0.15, 0.2]);
+
+        // Mutations of the valid file and random bytes: an error or a track, never a panic or
+        // an allocation sized by a corrupt count.
+        let original = std::fs::read(&path).unwrap();
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let corrupt = dir.path().join("c.mp4");
+        for case in 0..3000 {
+            let mut bytes = original.clone();
+            if case % 10 == 9 {
+                let n = (next(&mut state) % 512) as usize;
+                bytes = (0..n).map(|_| next(&mut state) as u8).collect();
+            } else {
+                for _ in 0..1 + next(&mut state) % 4 {
+                    let at = (next(&mut state) as usize) % bytes.len();
+                    bytes[at] = match next(&mut state) % 3 {
+                        0 => 0xff,
+                        1 => 0,
+                        _ => next(&mut state) as u8,
+                    };
+                }
+                if case % 7 == 0 {
+                    bytes.truncate((next(&mut state) as usize) % bytes.len());
+                }
+            }
+            std::fs::write(&corrupt, &bytes).unwrap();
+            if let Ok(track) = video_track(&corrupt) {
+                for sample in &track.samples {
+                    assert!(track.sample(sample).len() == sample.size as usize);
+                }
+            }
+        }
+    }
 }
