@@ -113,12 +113,21 @@ fn exports_read_back_in_python_and_train_after_import() {
         .join("videos/chunk-000/observation.images.wrist/episode_000001.mp4")
         .is_file());
     assert_eq!(lines(&v21_av1.join("meta/episodes.jsonl")).len(), 2);
+    // Files rolled over after every episode (a size limit of 0 MB): two data files and two video
+    // files per camera, each episode pointing into its own.
+    let v3_split = export("v3-split", &["--data-file-mb", "0", "--video-file-mb", "0"]);
+    for file in [
+        "data/chunk-000/file-001.parquet",
+        "videos/observation.images.wrist/chunk-000/file-001.mp4",
+    ] {
+        assert!(v3_split.join(file).is_file(), "{file} missing");
+    }
     let v21_png = export("v21-png", &["--lerobot-version", "2.1", "--video", "none"]);
     assert!(v21_png
         .join("data/chunk-000/episode_000001.parquet")
         .is_file());
 
-    for dataset in [&v3_av1, &v3_png, &v21_av1, &v21_png] {
+    for dataset in [&v3_av1, &v3_png, &v3_split, &v21_av1, &v21_png] {
         if let Some(measured) = python_check(dataset, &demos) {
             assert_eq!(measured["frames"], frames);
         }
@@ -162,6 +171,7 @@ fn exports_read_back_in_python_and_train_after_import() {
         (&v3_png, "joint_position", true),
         (&v21_png, "ee_pose", true),
         (&v3_av1, "ee_pose", false),
+        (&v3_split, "ee_pose", false),
         (&v21_av1, "ee_pose", false),
     ] {
         let ckpt = tmp.path().join(format!(

@@ -64,6 +64,13 @@ pub struct ExportArgs {
     /// Frames between AV1 keyframes (LeRobot's default 2 keeps random access in training fast).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..))]
     pub gop: u64,
+    /// v3.0: a data file is closed and the next one started once it passes this size (MB;
+    /// LeRobot's `data_files_size_in_mb`). An episode never spans two files.
+    #[arg(long, default_value_t = 100, value_name = "MB")]
+    pub data_file_mb: u64,
+    /// v3.0: likewise for each camera's video files (LeRobot's `video_files_size_in_mb`).
+    #[arg(long, default_value_t = 200, value_name = "MB")]
+    pub video_file_mb: u64,
 }
 
 pub fn export(args: ExportArgs) -> Result<(), Failure> {
@@ -96,7 +103,8 @@ pub fn export(args: ExportArgs) -> Result<(), Failure> {
             },
         },
         action_mode,
-        ..ExportOptions::default()
+        data_file_mb: args.data_file_mb,
+        video_file_mb: args.video_file_mb,
     };
     let bar = std::io::stderr().is_terminal().then(|| {
         let bar = indicatif::ProgressBar::new(0);
