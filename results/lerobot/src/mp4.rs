@@ -206,6 +206,22 @@ mod tests {
     }
 
     #[test]
+    fn encodes_odd_sizes() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("odd.mp4");
+        let mut file = Av1File::create(&path, 17, 20, (100, 10, 2)).unwrap();
+        let images: Vec<Image> = (0..3)
+            .map(|i| Image {
+                png: Vec::new(),
+                rgb: vec![(i * 60) as u8; 17 * 17 * 3],
+            })
+            .collect();
+        file.append(&images).unwrap();
+        file.finish().unwrap();
+        assert_eq!(video_track(&path).unwrap().samples.len(), 3);
+    }
+
+    #[test]
     fn reads_its_own_files_and_survives_corrupt_ones() {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("v.mp4");

@@ -129,8 +129,8 @@ fn encode(
         rgb_to_yuv420(&image.rgb, side, &mut y, &mut u, &mut v);
         let mut frame = context.new_frame();
         frame.planes[0].copy_from_raw_u8(&y, side, 1);
-        frame.planes[1].copy_from_raw_u8(&u, side / 2, 1);
-        frame.planes[2].copy_from_raw_u8(&v, side / 2, 1);
+        frame.planes[1].copy_from_raw_u8(&u, side.div_ceil(2), 1);
+        frame.planes[2].copy_from_raw_u8(&v, side.div_ceil(2), 1);
         context.send_frame(frame).map_err(|e| e.to_string())?;
         drain(&mut context)?;
     }
@@ -139,9 +139,10 @@ fn encode(
     Ok(packets)
 }
 
-/// BT.601 limited range; chroma averaged over each 2x2 block.
+/// BT.601 limited range; chroma averaged over each 2x2 block (an odd last row or column repeats
+/// its edge).
 pub fn rgb_to_yuv420(rgb: &[u8], side: usize, y: &mut Vec<u8>, u: &mut Vec<u8>, v: &mut Vec<u8>) {
-    let half = side / 2;
+    let half = side.div_ceil(2);
     y.clear();
     u.clear();
     v.clear();
@@ -159,7 +160,7 @@ pub fn rgb_to_yuv420(rgb: &[u8], side: usize, y: &mut Vec<u8>, u: &mut Vec<u8>, 
         for x in 0..half {
             let (mut r, mut g, mut b) = (0.0, 0.0, 0.0);
             for (dx, dy) in [(0, 0), (1, 0), (0, 1), (1, 1)] {
-                let p = pixel(2 * x + dx, 2 * row + dy);
+                let p = pixel((2 * x + dx).min(side - 1), (2 * row + dy).min(side - 1));
                 (r, g, b) = (r + p.0 / 4.0, g + p.1 / 4.0, b + p.2 / 4.0);
             }
             u.push((128.0 - 0.148_223 * r - 0.290_993 * g + 0.439_216 * b).round() as u8);
