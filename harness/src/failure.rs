@@ -4,7 +4,8 @@ use std::fmt;
 
 /// Exit codes: 1 when the command ran but the answer is negative (an unreachable IK target),
 /// 2 when the input is unusable (bad arguments, a malformed URDF), like clap's own usage errors,
-/// 3 when an output cannot be written (disk full, permission denied).
+/// 3 when an output cannot be written (disk full, permission denied), 128 + N when signal N
+/// (SIGINT 130, SIGTERM 143) stopped a run.
 #[derive(Debug)]
 pub enum Failure {
     /// The input cannot be used; the message names it and says what to do.
@@ -15,6 +16,8 @@ pub enum Failure {
     Negative(String),
     /// The requested feature does not exist yet.
     NotYet(String),
+    /// A signal stopped the command (its number, and what was kept).
+    Interrupted(i32, String),
 }
 
 impl Failure {
@@ -23,6 +26,7 @@ impl Failure {
             Failure::Negative(_) | Failure::NotYet(_) => 1,
             Failure::Input(_) => 2,
             Failure::Io(_) => 3,
+            Failure::Interrupted(signal, _) => (128 + signal).clamp(0, 255) as u8,
         }
     }
 }
@@ -30,9 +34,11 @@ impl Failure {
 impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            Failure::Input(m) | Failure::Io(m) | Failure::Negative(m) | Failure::NotYet(m) => {
-                f.write_str(m)
-            }
+            Failure::Input(m)
+            | Failure::Io(m)
+            | Failure::Negative(m)
+            | Failure::NotYet(m)
+            | Failure::Interrupted(_, m) => f.write_str(m),
         }
     }
 }

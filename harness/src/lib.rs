@@ -12,12 +12,14 @@
 //! - [`serve`]: the policy server of `harness serve` (openpi's protocol).
 //!
 //! Its clients: [`cli`], one thin file per subcommand of the `harness` binary. [`failure`]: how a
-//! command fails and its exit code; [`logging`]: `tracing` on stderr.
+//! command fails and its exit code; [`logging`]: `tracing` on stderr; [`interrupt`]: SIGINT and
+//! SIGTERM during a run.
 
 pub mod bench;
 pub mod cli;
 pub mod engine;
 pub mod failure;
+pub mod interrupt;
 pub mod logging;
 pub mod perturb;
 pub mod recording;

@@ -34,6 +34,8 @@ pub struct RolloutResult {
     pub policy_seconds: f64,
     pub physics_seconds: f64,
     pub render_seconds: f64,
+    /// A signal stopped the run during the episode: it is abandoned, not recorded.
+    pub interrupted: bool,
 }
 
 impl RolloutResult {
@@ -63,6 +65,7 @@ impl RolloutResult {
             policy_seconds: 0.0,
             physics_seconds: 0.0,
             render_seconds: 0.0,
+            interrupted: false,
         }
     }
 }
@@ -146,6 +149,11 @@ pub fn rollout(
         .min()
         .unwrap_or(0);
     while result.steps < env.config().max_steps {
+        if let Some(signal) = crate::interrupt::requested() {
+            result.interrupted = true;
+            let why = format!("abandoned: {} stopped the run", crate::interrupt::name(signal));
+            return fail(result, env, why);
+        }
         let observation = match env.observe() {
             Ok(o) => o,
             Err(e) => return fail(result, env, e.to_string()),

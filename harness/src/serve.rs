@@ -37,7 +37,17 @@ pub struct ServeConfig {
     pub action_mode: Option<ActionMode>,
     /// Stop after this many connections (for tests); `None`: serve forever.
     pub connections: Option<usize>,
+    /// Connections served at once; one more is refused with HTTP 503 and a reason.
+    pub max_connections: usize,
 }
+
+/// The largest observation a client may send: two 2048-px RGB cameras fit with room to spare; a
+/// frame announcing more is refused from its header, before anything is allocated.
+pub const MAX_OBSERVATION_BYTES: usize = 64 << 20;
+
+/// How long a new connection may take to send its HTTP request (a port probe or a stuck client
+/// does not hold a thread longer).
+const HANDSHAKE_TIMEOUT: std::time::Duration = std::time::Duration::from_secs(10);
 
 fn string(value: &Value, key: &str) -> Option<String> {
     get(value, key).and_then(Value::as_str).map(str::to_string)
@@ -143,13 +153,38 @@ fn chunk_value(rows: &[Vec<f64>], started: Instant) -> Value {
     ])
 }
 
+/// The episode an expert request names: `episode/task` (a task name), `episode/variation` (a
+/// variation index, 0 when absent, checked by [`tasks::episode`]) and `episode/seed`.
+pub fn expert_request(obs: &Value) -> Result<(Box<dyn tasks::Task>, usize, u64), String> {
+    let task_name = string(obs, "episode/task").ok_or("the expert needs `episode/task`")?;
+    let seed = number(obs, "episode/seed").ok_or("the expert needs `episode/seed`")?;
+    let variation = number(obs, "episode/variation").unwrap_or(0) as usize;
+    Ok((tasks::lookup(&task_name)?, variation, seed))
+}
+
+/// A client's observation as MinD reads it: the cameras, the robot state and the prompt; the
+/// error names the observation key at fault.
+pub fn observation_from(obs: &Value, step: usize, prompt: String) -> Result<Observation, String> {
+    let images: Vec<Image> = [
+        image(obs, "observation/image", "front")?,
+        image(obs, "observation/wrist_image", "wrist")?,
+    ]
+    .into_iter()
+    .flatten()
+    .collect();
+    Ok(Observation {
+        step,
+        time: 0.0,
+        instruction: prompt,
+        images,
+        state: robot_state(obs)?,
+    })
+}
+
 fn infer(config: &ServeConfig, session: &mut Session, obs: &Value) -> Result<Value, String> {
     let started = Instant::now();
     if config.policy == PolicySpec::Expert {
-        let task_name = string(obs, "episode/task").ok_or("the expert needs `episode/task`")?;
-        let seed = number(obs, "episode/seed").ok_or("the expert needs `episode/seed`")?;
-        let variation = number(obs, "episode/variation").unwrap_or(0) as usize;
-        let task = tasks::lookup(&task_name)?;
+        let (task, variation, seed) = expert_request(obs)?;
         let episode = tasks::episode(task.as_ref(), variation, seed)?;
         let rows: Vec<Vec<f64>> = episode.expert.iter().map(|k| k.action().to_vec()).collect();
         return Ok(chunk_value(&rows, started));
@@ -176,20 +211,7 @@ fn infer(config: &ServeConfig, session: &mut Session, obs: &Value) -> Result<Val
         session.episode = Some((prompt.clone(), seed));
         session.step = 0;
     }
-    let images: Vec<Image> = [
-        image(obs, "observation/image", "front")?,
-        image(obs, "observation/wrist_image", "wrist")?,
-    ]
-    .into_iter()
-    .flatten()
-    .collect();
-    let mut observation = Observation {
-        step: session.step,
-        time: 0.0,
-        instruction: prompt,
-        images,
-        state: robot_state(obs)?,
-    };
+    let mut observation = observation_from(obs, session.step, prompt)?;
     // MinD plans a chunk and runs its first `hidiff.execute_steps` open-loop: that part is the
     // answer.
     let horizon = policy.model().map_or(1, |m| m.config.hidiff.execute_steps);
@@ -234,6 +256,9 @@ fn session(config: &ServeConfig) -> Result<Session, String> {
 }
 
 fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
+    stream
+        .set_read_timeout(Some(HANDSHAKE_TIMEOUT))
+        .map_err(|e| format!("handshake: {e}"))?;
     let mut head = [0u8; 16];
     let n = stream.peek(&mut head).map_err(|e| e.to_string())?;
     if head[..n].starts_with(b"GET /healthz") {
@@ -243,7 +268,16 @@ fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
             .write_all(b"HTTP/1.1 200 OK\r\nContent-Length: 3\r\nConnection: close\r\n\r\nOK\n");
         return Ok(());
     }
-    let mut socket = tungstenite::accept(stream).map_err(|e| format!("handshake: {e}"))?;
+    let limits = tungstenite::protocol::WebSocketConfig::default()
+        .max_message_size(Some(MAX_OBSERVATION_BYTES))
+        .max_frame_size(Some(MAX_OBSERVATION_BYTES));
+    let mut socket = tungstenite::accept_with_config(stream, Some(limits))
+        .map_err(|e| format!("handshake: {e}"))?;
+    // Past the handshake a client may think as long as it likes between observations.
+    socket
+        .get_mut()
+        .set_read_timeout(None)
+        .map_err(|e| e.to_string())?;
     let session = session(config)?;
     let (policy, mode) = (&session.policy, session.mode);
     let name = policy.as_ref().map_or("expert", |p| p.name()).to_string();
@@ -286,12 +320,44 @@ fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
     }
 }
 
+/// Answers a connection over the limit: HTTP 503 with the reason (a websocket client reports the
+/// status; curl shows the text), after reading its request so that the answer is not lost to a
+/// reset.
+fn refuse(mut stream: TcpStream, limit: usize) {
+    let _ = stream.set_read_timeout(Some(std::time::Duration::from_secs(2)));
+    let mut request = [0u8; 4096];
+    let _ = stream.read(&mut request);
+    let body = format!(
+        "harness serve: all {limit} connections are in use (--max-connections); try again later\n"
+    );
+    let _ = write!(
+        stream,
+        "HTTP/1.1 503 Service Unavailable\r\nContent-Type: text/plain\r\nContent-Length: {}\r\n\
+         Retry-After: 1\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    );
+    let _ = stream.flush();
+}
+
 /// Serves connections on `listener` until `config.connections` have been handled (or forever),
-/// each on its own thread with its own policy instance.
+/// each on its own thread with its own policy instance, at most `config.max_connections` at once.
 pub fn serve(listener: TcpListener, config: &ServeConfig) {
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let active = AtomicUsize::new(0);
     std::thread::scope(|scope| {
         for (i, stream) in listener.incoming().enumerate() {
             let Ok(stream) = stream else { continue };
+            if active.load(Ordering::SeqCst) >= config.max_connections {
+                tracing::warn!(
+                    "refused a connection: {} are in use (--max-connections)",
+                    config.max_connections
+                );
+                let limit = config.max_connections;
+                scope.spawn(move || refuse(stream, limit));
+                continue;
+            }
+            active.fetch_add(1, Ordering::SeqCst);
+            let active = &active;
             scope.spawn(move || {
                 match handle(config, stream) {
                     // Port probes and health checks that never upgrade.
@@ -299,6 +365,7 @@ pub fn serve(listener: TcpListener, config: &ServeConfig) {
                     Err(e) => tracing::warn!("connection: {e}"),
                     Ok(()) => {}
                 }
+                active.fetch_sub(1, Ordering::SeqCst);
             });
             if config.connections.is_some_and(|n| i + 1 >= n) {
                 break;
@@ -324,6 +391,7 @@ mod tests {
             }),
             action_mode: None,
             connections: None,
+            max_connections: 4,
         }
     }
 

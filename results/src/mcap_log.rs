@@ -351,7 +351,7 @@ pub struct Recorded {
 #[derive(Debug, thiserror::Error)]
 pub enum ReadError {
     #[error("not a readable MCAP file: {0}")]
-    Mcap(#[from] mcap::McapError),
+    Format(String),
     #[error("{topic} message {index} is not what the harness writes: {why}")]
     Message {
         topic: String,
@@ -362,57 +362,67 @@ pub enum ReadError {
     NoMetadata,
 }
 
+/// A recording's metadata, actions and state hashes (through [`crate::mcap_read`], which checks
+/// every length before it reads).
 pub fn read(bytes: &[u8]) -> Result<Recorded, ReadError> {
     let mut metadata = None;
-    for record in mcap::read::LinearReader::new(bytes)? {
-        if let mcap::records::Record::Metadata(m) = record? {
-            if m.name == "episode" {
-                metadata = Some(m.metadata);
-            }
-        }
-    }
     let mut recorded = Recorded {
-        metadata: metadata.ok_or(ReadError::NoMetadata)?,
+        metadata: BTreeMap::new(),
         actions: Vec::new(),
         state_hashes: Vec::new(),
         counts: BTreeMap::new(),
     };
-    for message in mcap::MessageStream::new(bytes)? {
-        let message = message?;
-        let topic = message.channel.topic.clone();
-        let index = recorded.counts.get(&topic).copied().unwrap_or(0);
-        *recorded.counts.entry(topic.clone()).or_default() += 1;
+    let mut message_error = None;
+    crate::mcap_read::read(bytes, &mut |item| {
+        let (topic, data) = match item {
+            crate::mcap_read::Item::Metadata { name, values } => {
+                if name == "episode" {
+                    metadata = Some(values);
+                }
+                return Ok(());
+            }
+            crate::mcap_read::Item::Message { topic, data } => (topic, data),
+        };
+        let index = recorded.counts.get(topic).copied().unwrap_or(0);
+        *recorded.counts.entry(topic.to_string()).or_default() += 1;
         let bad = |why: String| ReadError::Message {
-            topic: topic.clone(),
+            topic: topic.to_string(),
             index,
             why,
         };
-        match topic.as_str() {
-            "/policy/action" => {
-                let v: Value =
-                    serde_json::from_slice(&message.data).map_err(|e| bad(e.to_string()))?;
-                let values = v["values"]
-                    .as_array()
-                    .ok_or_else(|| bad("no values".into()))?
-                    .iter()
-                    .map(|x| {
-                        x.as_f64()
-                            .ok_or_else(|| bad("a value is not a number".into()))
-                    })
-                    .collect::<Result<Vec<f64>, _>>()?;
-                recorded.actions.push(values);
-            }
-            "/task/progress" => {
-                let v: Value =
-                    serde_json::from_slice(&message.data).map_err(|e| bad(e.to_string()))?;
-                let hash = v["state_hash"]
-                    .as_str()
-                    .and_then(|h| u64::from_str_radix(h, 16).ok())
-                    .ok_or_else(|| bad("no state_hash".into()))?;
-                recorded.state_hashes.push(hash);
-            }
-            _ => {}
-        }
-    }
+        let parsed = match topic {
+            "/policy/action" => serde_json::from_slice::<Value>(data)
+                .map_err(|e| bad(e.to_string()))
+                .and_then(|v| {
+                    v["values"]
+                        .as_array()
+                        .ok_or_else(|| bad("no values".into()))?
+                        .iter()
+                        .map(|x| {
+                            x.as_f64()
+                                .ok_or_else(|| bad("a value is not a number".into()))
+                        })
+                        .collect::<Result<Vec<f64>, _>>()
+                })
+                .map(|values| recorded.actions.push(values)),
+            "/task/progress" => serde_json::from_slice::<Value>(data)
+                .map_err(|e| bad(e.to_string()))
+                .and_then(|v| {
+                    v["state_hash"]
+                        .as_str()
+                        .and_then(|h| u64::from_str_radix(h, 16).ok())
+                        .ok_or_else(|| bad("no state_hash".into()))
+                })
+                .map(|hash| recorded.state_hashes.push(hash)),
+            _ => Ok(()),
+        };
+        parsed.map_err(|e| {
+            let text = e.to_string();
+            message_error = Some(e);
+            text
+        })
+    })
+    .map_err(|e| message_error.take().unwrap_or(ReadError::Format(e.to_string())))?;
+    recorded.metadata = metadata.ok_or(ReadError::NoMetadata)?;
     Ok(recorded)
 }

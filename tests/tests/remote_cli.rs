@@ -26,6 +26,25 @@ enum Behaviour {
     Malformed,
     WrongShape,
     ServerError,
+    /// A frame header announcing 2^40 bytes.
+    Oversized,
+    /// A whole response, one byte every 100 ms (30 s in all).
+    Trickles,
+    /// Half a response frame, then the connection closes.
+    ClosesMidFrame,
+}
+
+/// A server-to-client (unmasked) binary frame.
+fn raw_frame(payload: &[u8]) -> Vec<u8> {
+    let mut frame = vec![0x82];
+    if payload.len() < 126 {
+        frame.push(payload.len() as u8);
+    } else {
+        frame.push(126);
+        frame.extend_from_slice(&(payload.len() as u16).to_be_bytes());
+    }
+    frame.extend_from_slice(payload);
+    frame
 }
 
 fn response(rows: usize, dim: usize) -> Vec<u8> {
@@ -75,6 +94,28 @@ fn serve(behaviour: Behaviour) -> (String, Arc<AtomicUsize>) {
                     }
                     Behaviour::Malformed => Message::Binary(vec![0x82, 0xa7, b'a'].into()),
                     Behaviour::WrongShape => Message::Binary(response(10, 3).into()),
+                    Behaviour::Oversized => {
+                        use std::io::Write;
+                        let header = [0x82, 127, 0, 0, 1, 0, 0, 0, 0, 0];
+                        let _ = socket.get_mut().write_all(&header);
+                        break;
+                    }
+                    Behaviour::Trickles | Behaviour::ClosesMidFrame => {
+                        use std::io::Write;
+                        let frame = raw_frame(&response(10, 7));
+                        if behaviour == Behaviour::ClosesMidFrame {
+                            let _ = socket.get_mut().write_all(&frame[..frame.len() / 2]);
+                            let _ = socket.get_mut().shutdown(std::net::Shutdown::Both);
+                            break;
+                        }
+                        for byte in frame {
+                            if socket.get_mut().write_all(&[byte]).is_err() {
+                                break;
+                            }
+                            std::thread::sleep(Duration::from_millis(100));
+                        }
+                        break;
+                    }
                     Behaviour::ServerError => {
                         let _ = socket.send(Message::Text(
                             "Traceback: KeyError('observation/image')".into(),
@@ -201,6 +242,35 @@ fn a_server_that_never_answers_times_out() {
         "{}",
         rs[0].error
     );
+}
+
+#[test]
+fn an_oversized_a_trickling_and_a_cut_short_answer_end_the_episode_in_time() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases = [
+        (Behaviour::Oversized, "over the 16 MiB limit"),
+        (Behaviour::Trickles, "no answer within 1 s"),
+        (Behaviour::ClosesMidFrame, "the server closed the connection"),
+    ];
+    for (i, (behaviour, error)) in cases.into_iter().enumerate() {
+        let (url, _) = serve(behaviour);
+        let began = Instant::now();
+        let (_, rs) = run(
+            &url,
+            &tmp.path().join(i.to_string()),
+            &["--policy-timeout", "1"],
+        );
+        // Two episodes, each ended by the fault within the timeout (plus a reconnection).
+        assert!(
+            began.elapsed() < Duration::from_secs(15),
+            "case {i} took {:?}",
+            began.elapsed()
+        );
+        for r in &rs {
+            assert_eq!(r.status, results::Status::Error);
+            assert!(r.error.contains(error), "case {i}: {}", r.error);
+        }
+    }
 }
 
 #[test]

@@ -128,6 +128,7 @@ where
         }
     };
     crate::logging::init(cli.verbose);
+    crate::interrupt::file_size_limit_is_an_error();
     match run(cli) {
         Ok(()) => 0,
         Err(failure) => {

@@ -79,6 +79,10 @@ fn read_baseline(path: &Path) -> Result<Baseline, Failure> {
             baseline.format
         )));
     }
+    baseline
+        .config
+        .check()
+        .map_err(|e| Failure::Input(format!("--baseline {}: {e}", path.display())))?;
     Ok(baseline)
 }
 

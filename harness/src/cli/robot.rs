@@ -9,6 +9,7 @@ use robots::ik::{self, IkError, IkOptions};
 use robots::kinematics::{link_poses, SerialChain};
 use robots::panda::{self, resolve_frame};
 use robots::pose::{pose_from_xyz_wxyz, PlainPose};
+use nalgebra::Isometry3;
 use robots::{JointKind, LinkId, LoadOptions, RobotModel};
 use serde::Serialize;
 
@@ -157,6 +158,18 @@ pub fn run(command: RobotCommand) -> Result<(), Failure> {
 }
 
 fn fk(source: &RobotSource, joints: &[f64], frame: &str, json: bool) -> Result<(), Failure> {
+    let report = fk_report(source, joints, frame)?;
+    if json {
+        print_json(&report);
+    } else {
+        println!("frame {}", report.frame);
+        print_pose(&report.pose);
+    }
+    Ok(())
+}
+
+/// `harness robot fk`'s answer: `--joints` checked against the robot, then the frame's pose.
+pub fn fk_report(source: &RobotSource, joints: &[f64], frame: &str) -> Result<FkReport, Failure> {
     let model = source.load()?;
     let tip = frame_link(&model, frame)?;
     let q = model_joint_vector(&model, tip, joints)?;
@@ -177,13 +190,7 @@ fn fk(source: &RobotSource, joints: &[f64], frame: &str, json: bool) -> Result<(
             );
         }
     }
-    if json {
-        print_json(&report);
-    } else {
-        println!("frame {}", report.frame);
-        print_pose(&report.pose);
-    }
-    Ok(())
+    Ok(report)
 }
 
 fn ik(
@@ -203,15 +210,7 @@ fn ik(
             model.links[tip].name
         )));
     }
-    let values: [f64; 7] = pose.try_into().map_err(|_| {
-        Failure::Input(format!(
-            "--pose takes 7 comma-separated numbers x,y,z,qw,qx,qy,qz; got {}",
-            pose.len()
-        ))
-    })?;
-    let target = pose_from_xyz_wxyz(values).ok_or_else(|| {
-        Failure::Input("--pose must be finite numbers with a non-zero quaternion".to_string())
-    })?;
+    let target = target_pose(pose)?;
     let start = match start_joints {
         Some(start) => {
             check_values(&start, chain.dof_count(), &chain.names, "--start-joints")?;
@@ -342,6 +341,19 @@ fn model_joint_vector(
     Ok(q)
 }
 
+/// `--pose` x,y,z,qw,qx,qy,qz as a pose (the quaternion normalised).
+pub fn target_pose(pose: &[f64]) -> Result<Isometry3<f64>, Failure> {
+    let values: [f64; 7] = pose.try_into().map_err(|_| {
+        Failure::Input(format!(
+            "--pose takes 7 comma-separated numbers x,y,z,qw,qx,qy,qz; got {}",
+            pose.len()
+        ))
+    })?;
+    pose_from_xyz_wxyz(values).ok_or_else(|| {
+        Failure::Input("--pose must be finite numbers with a non-zero quaternion".to_string())
+    })
+}
+
 /// Drops the sign of values that print as zero, so -0.000000 reads 0.000000.
 fn tidy(v: f64) -> f64 {
     if v.abs() < 5e-10 {
@@ -389,7 +401,7 @@ impl JointValue {
 }
 
 #[derive(Serialize)]
-struct FkReport {
+pub struct FkReport {
     frame: String,
     #[serde(flatten)]
     pose: PlainPose,

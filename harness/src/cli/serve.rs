@@ -39,6 +39,10 @@ pub struct ServeArgs {
     /// Stop after this many connections (for tests) [default: serve forever].
     #[arg(long)]
     pub connections: Option<usize>,
+    /// Clients served at once (each has its own policy instance and thread); one more is
+    /// answered HTTP 503 with the reason.
+    #[arg(long, default_value_t = 64)]
+    pub max_connections: usize,
 }
 
 pub fn serve(args: ServeArgs) -> Result<(), Failure> {
@@ -65,7 +69,11 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
             .map(crate::run::config::parse_action_mode)
             .transpose()?,
         connections: args.connections,
+        max_connections: args.max_connections,
     };
+    if config.max_connections == 0 {
+        return Err(Failure::Input("--max-connections must be at least 1".into()));
+    }
     let listener = TcpListener::bind((args.host.as_str(), args.port)).map_err(|e| {
         Failure::Input(format!("cannot listen on {}:{}: {e}", args.host, args.port))
     })?;

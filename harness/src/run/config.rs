@@ -395,6 +395,36 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     })
 }
 
+impl RunConfig {
+    /// Checks a configuration read back from a file (`run.json`, a baseline) by the rules
+    /// [`resolve`] applies to options: a hand-edited or corrupt file is refused here, with the
+    /// field at fault, not at the first episode or by an allocation the size of its numbers.
+    pub fn check(&self) -> Result<(), String> {
+        if self.tasks.is_empty() {
+            return Err("tasks is empty".into());
+        }
+        for (value, what) in [(self.trials, "trials"), (self.runs, "runs")] {
+            if value == 0 {
+                return Err(format!("{what} must be at least 1"));
+            }
+        }
+        if self.max_steps == Some(0) {
+            return Err("max_steps must be at least 1".into());
+        }
+        if self.image_size == 0 || self.image_size > 2048 {
+            return Err(format!("image_size must be in 1..=2048, got {}", self.image_size));
+        }
+        for name in &self.tasks {
+            let task = tasks::lookup(name)?;
+            if let Some(v) = &self.variation {
+                tasks::find_variation(task.as_ref(), v)?;
+            }
+        }
+        super::plan::plan(self, None).map_err(|e| e.to_string())?;
+        Ok(())
+    }
+}
+
 fn appearance_before_it_was_recorded() -> Appearance {
     Appearance::Legacy
 }
@@ -417,7 +447,7 @@ pub fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
     let name = args.policy.as_deref().unwrap_or("expert");
     if !POLICIES.contains(&name) {
         return Err(Failure::Input(format!(
-            "unknown policy '{name}'; the policies are {}",
+            "--policy {name}: unknown policy '{name}'; the policies are {}",
             POLICIES.join(", ")
         )));
     }

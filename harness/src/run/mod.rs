@@ -88,28 +88,35 @@ pub struct Outcome {
     pub wall_seconds: f64,
 }
 
-/// Runs (or finishes) an evaluation: every planned episode is run and written as it finishes,
-/// then the summary. A planned episode left without a record is an error, never silence.
-pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
-    let (config, out) = (&eval.config, &eval.out);
-    let planned = plan::plan(config, eval.shard)?;
+/// The evaluation's planned episodes and those of them still to run; a finished record the plan
+/// does not hold (a folder edited by hand, or another run's) is an input error.
+pub fn pending(eval: &Evaluation) -> Result<(Vec<PlannedEpisode>, Vec<PlannedEpisode>), Failure> {
+    let planned = plan::plan(&eval.config, eval.shard)?;
     let planned_keys: HashSet<&EpisodeKey> = planned.iter().map(|p| &p.key).collect();
     if let Some(stray) = eval.done.iter().find(|r| !planned_keys.contains(&r.key())) {
         return Err(Failure::Input(format!(
             "{}: episodes.csv holds {} run {} trial {}, which this run's settings do not plan; \
              the folder was changed by hand or belongs to another run",
-            out.display(),
+            eval.out.display(),
             stray.task,
             stray.run,
             stray.trial
         )));
     }
     let finished: HashSet<EpisodeKey> = eval.done.iter().map(|r| r.key()).collect();
-    let todo: Vec<PlannedEpisode> = planned
+    let todo = planned
         .iter()
         .filter(|p| !finished.contains(&p.key))
         .cloned()
         .collect();
+    Ok((planned, todo))
+}
+
+/// Runs (or finishes) an evaluation: every planned episode is run and written as it finishes,
+/// then the summary. A planned episode left without a record is an error, never silence.
+pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
+    let (config, out) = (&eval.config, &eval.out);
+    let (planned, todo) = pending(eval)?;
     let reads_images = workers::preflight(config, &planned)?;
     let rendering = workers::renders(config, reads_images);
     let adapter = workers::probe_renderer(rendering)?;
@@ -126,6 +133,7 @@ pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
         merged_from: Vec::new(),
     };
     output::write_json(&out.join("run.json"), &run_file)?;
+    crate::interrupt::on_signals_stop_the_run();
     let began = std::time::Instant::now();
     let fresh = workers::run_all(config, rendering, &todo, eval.workers, out, &eval.done)?;
     let wall_seconds = began.elapsed().as_secs_f64();

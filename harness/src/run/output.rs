@@ -180,6 +180,9 @@ pub fn load(dir: &Path) -> Result<RunFile, Failure> {
             file.format
         )));
     }
+    file.config
+        .check()
+        .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
     Ok(file)
 }
 

@@ -37,10 +37,33 @@ pub fn episode_seed(base: u64, task: &str, variation: usize, run: usize, trial: 
     z ^ (z >> 31)
 }
 
+/// The most episodes one run plans: about 28 hours at 10 episodes a second, and 150 MB of plan.
+/// A run.json or config file asking for more is refused before anything is allocated.
+pub const MAX_EPISODES: usize = 1_000_000;
+
 /// Every episode of the run in its canonical order (task, variation, run, trial), or the shard's
 /// slice of them.
 pub fn plan(config: &RunConfig, shard: Option<Shard>) -> Result<Vec<PlannedEpisode>, Failure> {
-    let mut all = Vec::new();
+    let mut total: usize = 0;
+    for name in &config.tasks {
+        let task = tasks::lookup(name).map_err(Failure::Input)?;
+        let variations = if config.variation.is_some() { 1 } else { task.variations() };
+        total = [variations, config.runs, config.trials]
+            .iter()
+            .try_fold(1usize, |n, &k| n.checked_mul(k))
+            .and_then(|n| n.checked_add(total))
+            .unwrap_or(usize::MAX);
+    }
+    if total > MAX_EPISODES {
+        return Err(Failure::Input(format!(
+            "the run plans {} episodes (--trials {} x --runs {} x the variations of {} task(s));              at most {MAX_EPISODES} fit in one run: split it into several runs or shards",
+            if total == usize::MAX { "more than 2^64".to_string() } else { total.to_string() },
+            config.trials,
+            config.runs,
+            config.tasks.len()
+        )));
+    }
+    let mut all = Vec::with_capacity(total);
     for name in &config.tasks {
         let task = tasks::lookup(name).map_err(Failure::Input)?;
         let variations: Vec<usize> = match &config.variation {

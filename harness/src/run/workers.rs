@@ -165,20 +165,22 @@ pub fn not_run(config: &RunConfig, planned: &PlannedEpisode, why: &str) -> Episo
 }
 
 /// One episode from its plan entry; a panic inside becomes an error status, not a lost run.
+/// `None`: a signal stopped the run during the episode, which is abandoned (its partial
+/// recordings removed) for `--resume` to run again.
 fn run_one(
     config: &RunConfig,
     planned: &PlannedEpisode,
     policy: &mut dyn policy::Policy,
     env: &mut Env,
     out: &Path,
-) -> EpisodeRecord {
+) -> Option<EpisodeRecord> {
     let task = match tasks::lookup(&planned.key.task) {
         Ok(task) => task,
-        Err(e) => return not_run(config, planned, &e),
+        Err(e) => return Some(not_run(config, planned, &e)),
     };
     let episode = match tasks::episode(task.as_ref(), planned.key.variation_index, planned.seed) {
         Ok(e) => e,
-        Err(e) => return not_run(config, planned, &e),
+        Err(e) => return Some(not_run(config, planned, &e)),
     };
     env.reconfigure(episode_config(config, planned));
     let start = episode_start(
@@ -222,6 +224,12 @@ fn run_one(
             .unwrap_or_else(|| "unknown".to_string());
         RolloutResult::failed(format!("internal error (a bug, please report it): {why}"))
     });
+    if result.interrupted {
+        for partial in [&partial, &video_partial] {
+            let _ = std::fs::remove_file(partial);
+        }
+        return None;
+    }
     let mut rec = record(config, planned, instruction, &result);
     rec.policy_notes = policy.notes();
     rec.policy_timing = policy.timing();
@@ -254,7 +262,7 @@ fn run_one(
             }
         }
     }
-    rec
+    Some(rec)
 }
 
 /// `<task>[-<variation>]-r<run>-t<trial>`.
@@ -301,12 +309,16 @@ fn work(
 ) {
     let mut setup = setup;
     loop {
+        if crate::interrupt::requested().is_some() {
+            break;
+        }
         let next = queue.lock().expect("queue").pop_front();
         let Some(planned) = next else { break };
-        let mut rec = match &mut setup {
+        let rec = match &mut setup {
             Ok((policy, env)) => run_one(config, &planned, policy.as_mut(), env, out),
-            Err(why) => not_run(config, &planned, why),
+            Err(why) => Some(not_run(config, &planned, why)),
         };
+        let Some(mut rec) = rec else { break };
         rec.error = rec.error.replace(['\n', '\r'], " ");
         if send.send(rec).is_err() {
             break;
@@ -353,15 +365,34 @@ pub fn run_all(
         }
         drop(send);
         for rec in receive {
-            writer
-                .write(&rec)
-                .map_err(|e| Failure::Io(format!("cannot write {e}")))?;
+            writer.write(&rec).map_err(|e| {
+                Failure::Io(format!(
+                    "cannot write {e}; the {} episodes before this one are in it: make room, then \
+                     finish the run with --resume {}",
+                    done.len() + fresh.len(),
+                    out.display()
+                ))
+            })?;
             progress.finished(&rec);
             fresh.push(rec);
         }
         Ok(())
     })?;
     progress.end();
+    if let Some(signal) = crate::interrupt::requested() {
+        let finished = done.len() + fresh.len();
+        return Err(Failure::Interrupted(
+            signal,
+            format!(
+                "{} stopped the run: {finished} episodes are finished and written to {}, {} are \
+                 not (the running ones were abandoned); finish it with --resume {}",
+                crate::interrupt::name(signal),
+                csv.display(),
+                todo.len() - fresh.len(),
+                out.display()
+            ),
+        ));
+    }
     Ok(fresh)
 }
 

@@ -7,7 +7,7 @@
 //! was moving to (ARM's and PerAct's keyframe augmentation).
 
 use std::collections::HashMap;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::rc::Rc;
 
 use burn::module::Module;
@@ -92,7 +92,7 @@ pub(crate) fn action_space(
 }
 
 /// The episodes of `dirs` (one action mode), that mode and the frames' side. `intermediate`:
-/// read the moments during actions where the data has them.
+/// read the moments during actions where the data has them. Every error names the file at fault.
 pub(crate) fn load_data(
     dirs: &[PathBuf],
     intermediate: bool,
@@ -103,6 +103,12 @@ pub(crate) fn load_data(
     for dir in dirs {
         let manifest = read_manifest(dir).map_err(|e| TrainError::Input(format!("--data: {e}")))?;
         image_size = manifest.image_size as usize;
+        if !(1..=2048).contains(&image_size) {
+            return Err(TrainError::Input(format!(
+                "--data {}: manifest.json has image_size {image_size}, outside 1..=2048",
+                dir.display()
+            )));
+        }
         if !manifest.cameras.iter().any(|c| c == "front") {
             return Err(TrainError::Input(format!(
                 "--data {}: MinD trains on the front camera, which it lacks",
@@ -119,8 +125,35 @@ pub(crate) fn load_data(
                     mode.expect("set").name()
                 )));
             }
+            // An episode folder is a name inside the dataset, never a path out of it.
+            let inside = Path::new(&e.dir)
+                .components()
+                .all(|c| matches!(c, std::path::Component::Normal(_)));
+            if e.dir.is_empty() || !inside {
+                return Err(TrainError::Input(format!(
+                    "--data {}: manifest.json names the episode folder {:?}, which is not a \
+                     folder inside the dataset",
+                    dir.display(),
+                    e.dir
+                )));
+            }
             let path = dir.join(&e.dir);
             let steps = read_steps(&path).map_err(|e| TrainError::Input(format!("--data: {e}")))?;
+            // What training indexes: every step's action in the mode, with that mode's size.
+            if let Some((line, step)) = steps
+                .iter()
+                .enumerate()
+                .find(|(_, s)| s.action_in(e.action_mode).len() != e.action_mode.dim())
+            {
+                return Err(TrainError::Input(format!(
+                    "--data: {} line {}: its {} action has {} values, the mode takes {}",
+                    path.join("steps.jsonl").display(),
+                    line + 1,
+                    e.action_mode.name(),
+                    step.action_in(e.action_mode).len(),
+                    e.action_mode.dim()
+                )));
+            }
             let moments = if intermediate {
                 read_intermediate(&path).map_err(|e| TrainError::Input(format!("--data: {e}")))?
             } else {
@@ -141,7 +174,24 @@ pub(crate) fn load_data(
         }
     }
     let mode = mode.ok_or_else(|| TrainError::Input("--data: no episodes".into()))?;
+    if episodes.is_empty() {
+        return Err(TrainError::Input(format!(
+            "--data {}: no episode has a step",
+            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+        )));
+    }
     Ok((episodes, mode, image_size))
+}
+
+/// What `harness train --data` reads of `dirs` before training: the number of episodes and of
+/// steps, the action mode and the frames' side (the same checks and errors as training's own).
+pub fn read_demonstrations(
+    dirs: &[PathBuf],
+    intermediate: bool,
+) -> Result<(usize, usize, ActionMode, usize), TrainError> {
+    let (episodes, mode, side) = load_data(dirs, intermediate)?;
+    let steps = episodes.iter().map(|e| e.steps.len()).sum();
+    Ok((episodes.len(), steps, mode, side))
 }
 
 /// Every observation of `episodes`: their steps, then (where kept) their intermediate moments.

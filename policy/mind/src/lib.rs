@@ -22,6 +22,7 @@ pub use burn;
 pub mod autoencoder;
 pub mod config;
 mod dataset;
+pub use dataset::read_demonstrations;
 pub mod device;
 pub mod dit;
 pub mod keyframe_error;

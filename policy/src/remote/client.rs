@@ -6,12 +6,48 @@
 //! next episode reconnects.
 
 use std::collections::VecDeque;
+use std::io::{Read, Write};
 use std::net::{TcpStream, ToSocketAddrs};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use rmpv::Value;
 use serde::{Deserialize, Serialize};
+use tungstenite::protocol::WebSocketConfig;
 use tungstenite::{Message, WebSocket};
+
+/// The largest server message the client accepts: a response is an action chunk of a few
+/// kilobytes; a frame announcing more is refused from its header, before anything is allocated.
+pub const MAX_RESPONSE_BYTES: usize = 16 << 20;
+
+/// The TCP stream with one deadline for a whole answer: each read waits only for the time left,
+/// so a server that trickles bytes cannot hold an episode past `--policy-timeout`.
+pub struct DeadlineStream {
+    stream: TcpStream,
+    deadline: Option<Instant>,
+}
+
+impl Read for DeadlineStream {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        if let Some(deadline) = self.deadline {
+            let left = deadline.saturating_duration_since(Instant::now());
+            if left.is_zero() {
+                return Err(std::io::ErrorKind::TimedOut.into());
+            }
+            self.stream.set_read_timeout(Some(left))?;
+        }
+        self.stream.read(buf)
+    }
+}
+
+impl Write for DeadlineStream {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.stream.write(buf)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.stream.flush()
+    }
+}
 
 use super::codec::{decode, decode_array, encode, f32_array, get, u8_array};
 use crate::action::ActionMode;
@@ -56,7 +92,7 @@ pub struct RemoteConfig {
 
 pub struct RemotePolicy {
     config: RemoteConfig,
-    socket: Option<WebSocket<TcpStream>>,
+    socket: Option<WebSocket<DeadlineStream>>,
     queue: VecDeque<Vec<f64>>,
     mode: ActionMode,
     /// The episode's task, variation and seed, sent as `episode/*` keys (servers that need no
@@ -106,7 +142,7 @@ impl RemotePolicy {
         Duration::from_secs_f64(self.config.timeout_s.max(0.001))
     }
 
-    fn connect_once(&self) -> Result<(WebSocket<TcpStream>, Value), String> {
+    fn connect_once(&self) -> Result<(WebSocket<DeadlineStream>, Value), String> {
         let url = &self.config.url;
         let address = host_port(url)?;
         let addrs: Vec<_> = address
@@ -122,8 +158,16 @@ impl RemotePolicy {
                         .and_then(|_| stream.set_write_timeout(Some(self.timeout())))
                         .and_then(|_| stream.set_nodelay(true))
                         .map_err(|e| format!("{url}: {e}"))?;
-                    let (mut socket, _) = tungstenite::client(url.as_str(), stream)
-                        .map_err(|e| format!("{url}: websocket handshake failed: {e}"))?;
+                    let stream = DeadlineStream {
+                        stream,
+                        deadline: None,
+                    };
+                    let limits = WebSocketConfig::default()
+                        .max_message_size(Some(MAX_RESPONSE_BYTES))
+                        .max_frame_size(Some(MAX_RESPONSE_BYTES));
+                    let (mut socket, _) =
+                        tungstenite::client::client_with_config(url.as_str(), stream, Some(limits))
+                            .map_err(|e| format!("{url}: websocket handshake failed: {e}"))?;
                     let metadata = match read(&mut socket, url, self.config.timeout_s)? {
                         Value::Map(m) => Value::Map(m),
                         other => {
@@ -206,35 +250,50 @@ impl RemotePolicy {
             .send(Message::Binary(encode(&Value::Map(map)).into()))
             .map_err(|e| format!("{url}: cannot send the observation: {e}"))?;
         let response = read(socket, &url, timeout)?;
-        let actions = get(&response, "actions")
-            .ok_or_else(|| format!("{url}: the response has no `actions` key"))?;
-        let array =
-            decode_array(actions).map_err(|e| format!("{url}: response key `actions`: {e}"))?;
-        let dim = self.mode.dim();
-        let rows: Vec<Vec<f64>> = match array.shape.as_slice() {
-            [d] if *d == dim => vec![array.values.clone()],
-            [h, d] if *d == dim && *h > 0 => {
-                array.values.chunks(dim).map(<[f64]>::to_vec).collect()
-            }
-            shape => {
-                return Err(format!(
-                    "{url}: response key `actions` has shape {shape:?}; {} takes [horizon, {dim}]",
-                    self.mode.name()
-                ))
-            }
-        };
-        if array.values.iter().any(|v| !v.is_finite()) {
-            return Err(format!(
-                "{url}: response key `actions` holds NaN or infinity"
-            ));
-        }
-        Ok(rows)
+        actions_of(&response, self.mode, &url)
     }
+}
+
+/// The `actions` chunk of a server's decoded response, one row per action in `mode`; the error
+/// names the server (`url`) and what is wrong.
+pub fn actions_of(response: &Value, mode: ActionMode, url: &str) -> Result<Vec<Vec<f64>>, String> {
+    let actions = get(response, "actions")
+        .ok_or_else(|| format!("{url}: the response has no `actions` key"))?;
+    let array = decode_array(actions).map_err(|e| format!("{url}: response key `actions`: {e}"))?;
+    let dim = mode.dim();
+    let rows: Vec<Vec<f64>> = match array.shape.as_slice() {
+        [d] if *d == dim => vec![array.values.clone()],
+        [h, d] if *d == dim && *h > 0 => array.values.chunks(dim).map(<[f64]>::to_vec).collect(),
+        shape => {
+            return Err(format!(
+                "{url}: response key `actions` has shape {shape:?}; {} takes [horizon, {dim}]",
+                mode.name()
+            ))
+        }
+    };
+    if array.values.iter().any(|v| !v.is_finite()) {
+        return Err(format!(
+            "{url}: response key `actions` holds NaN or infinity"
+        ));
+    }
+    Ok(rows)
+}
+
+/// A server's frame as [`RemotePolicy`] reads it: msgpack, then its `actions` (the client side
+/// of the protocol's decoding, in one function for the fuzz tests).
+pub fn decode_response(bytes: &[u8], mode: ActionMode, url: &str) -> Result<Vec<Vec<f64>>, String> {
+    let response = decode(bytes).map_err(|e| format!("{url}: {e}"))?;
+    actions_of(&response, mode, url)
 }
 
 /// The next data frame: binary msgpack; a text frame is the server's error (openpi sends its
 /// traceback, then closes with 1011).
-fn read(socket: &mut WebSocket<TcpStream>, url: &str, timeout_s: f64) -> Result<Value, String> {
+fn read(
+    socket: &mut WebSocket<DeadlineStream>,
+    url: &str,
+    timeout_s: f64,
+) -> Result<Value, String> {
+    socket.get_mut().deadline = Some(Instant::now() + Duration::from_secs_f64(timeout_s.max(0.001)));
     loop {
         match socket.read() {
             Ok(Message::Binary(bytes)) => {
@@ -260,6 +319,12 @@ fn read(socket: &mut WebSocket<TcpStream>, url: &str, timeout_s: f64) -> Result<
                 ) =>
             {
                 return Err(format!("{url}: no answer within {timeout_s} s"))
+            }
+            Err(tungstenite::Error::Capacity(e)) => {
+                return Err(format!(
+                    "{url}: the server's message is over the {} MiB limit ({e})",
+                    MAX_RESPONSE_BYTES >> 20
+                ))
             }
             Err(
                 e @ (tungstenite::Error::ConnectionClosed

@@ -1,0 +1,108 @@
+//! The long fuzzing campaign: a million (or `--cases`) mutated inputs per decoder, a table of the
+//! results, and any finding's input saved for replay. `--case K` replays one case of a target.
+
+use std::io::Write;
+use std::path::PathBuf;
+
+use clap::Parser;
+use fuzz_decoders::{mutate, run, targets, GuardedAlloc, Limits, Report};
+
+#[global_allocator]
+static ALLOCATOR: GuardedAlloc = GuardedAlloc;
+
+#[derive(Debug, Parser)]
+#[command(about = "Fuzz every decoder of outside input of the harness")]
+struct Args {
+    /// Targets to run (repeat, or comma-separated) [default: all]; `--list` names them.
+    #[arg(long, value_delimiter = ',')]
+    target: Vec<String>,
+    /// Cases per target.
+    #[arg(long, default_value_t = 1_000_000)]
+    cases: u64,
+    /// The campaign's seed (case K of seed S is always the same input).
+    #[arg(long, default_value_t = 1)]
+    seed: u64,
+    /// Replay this one case of each target: print its input and what the decoder made of it.
+    #[arg(long)]
+    case: Option<u64>,
+    /// Append a markdown table row per target to this file.
+    #[arg(long)]
+    report: Option<PathBuf>,
+    /// Save each finding's input here as TARGET-CASE.bin.
+    #[arg(long, default_value = "fuzz-findings")]
+    findings: PathBuf,
+    /// List the targets and what each reads.
+    #[arg(long)]
+    list: bool,
+}
+
+fn row(report: &Report, reads: &str) -> String {
+    format!(
+        "| `{}` | {} | {} | {} / {} | {} | {:.1} ms | {:.1} MiB | {:.0} s |",
+        report.target,
+        reads,
+        report.cases,
+        report.accepted,
+        report.rejected,
+        if report.findings.is_empty() {
+            "no panic, hang, unbounded allocation or unnamed error".to_string()
+        } else {
+            format!("{} problems", report.findings.len())
+        },
+        report.slowest.as_secs_f64() * 1e3,
+        report.peak_bytes as f64 / (1 << 20) as f64,
+        report.seconds
+    )
+}
+
+fn main() -> std::process::ExitCode {
+    let args = Args::parse();
+    let mut all = targets::all();
+    if args.list {
+        for t in &all {
+            println!("{:20} {}", t.name, t.reads);
+        }
+        return std::process::ExitCode::SUCCESS;
+    }
+    let known = targets::names();
+    if let Some(bad) = args.target.iter().find(|t| !known.contains(&t.as_str())) {
+        eprintln!("error: --target {bad}: no such target; the targets are {}", known.join(", "));
+        return std::process::ExitCode::from(2);
+    }
+    all.retain(|t| args.target.is_empty() || args.target.iter().any(|n| n == *t.name));
+    let mut problems = 0;
+    for mut target in all {
+        if let Some(case) = args.case {
+            let input = mutate::input(&target.seeds, args.seed, case);
+            println!("{} case {case}: {} bytes\n{:?}", target.name, input.len(), String::from_utf8_lossy(&input));
+            println!("-> {:?}", (target.decode)(&input));
+            continue;
+        }
+        let name = *target.name;
+        let report = run(&mut target, args.seed, 0, args.cases, Limits::default(), |r| {
+            if r.cases % 50_000 == 0 {
+                eprintln!("{name}: {} cases, {:.0} s", r.cases, r.seconds);
+            }
+        });
+        println!("{}", report.line());
+        for f in &report.findings {
+            println!("  case {}: {:?}", f.case, f.problem);
+            let _ = std::fs::create_dir_all(&args.findings);
+            let _ = std::fs::write(args.findings.join(format!("{}-{}.bin", name, f.case)), &f.input);
+        }
+        problems += report.findings.len();
+        if let Some(path) = &args.report {
+            let mut file = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(path)
+                .expect("the report file opens");
+            let _ = writeln!(file, "{}", row(&report, target.reads));
+        }
+    }
+    if problems > 0 {
+        std::process::ExitCode::from(1)
+    } else {
+        std::process::ExitCode::SUCCESS
+    }
+}

@@ -1,0 +1,34 @@
+//! CI's share of the fuzzing: every target, a few thousand mutated inputs each (FUZZ_CASES,
+//! default 2,000), from a fixed campaign seed so that a failure reproduces.
+
+use fuzz_decoders::{run, targets, GuardedAlloc, Limits};
+
+#[global_allocator]
+static ALLOCATOR: GuardedAlloc = GuardedAlloc;
+
+#[test]
+fn every_decoder_survives_mutated_and_random_input() {
+    let cases: u64 = std::env::var("FUZZ_CASES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2_000);
+    let mut failed = Vec::new();
+    for mut target in targets::all() {
+        let report = run(&mut target, 0, 0, cases, Limits::default(), |_| {});
+        eprintln!("{}", report.line());
+        for finding in &report.findings {
+            eprintln!(
+                "  case {}: {:?}\n    input: {:?}",
+                finding.case,
+                finding.problem,
+                String::from_utf8_lossy(&finding.input[..finding.input.len().min(300)])
+            );
+        }
+        if !report.findings.is_empty() {
+            failed.push(report.target.clone());
+        }
+        // Some mutations stay valid and some are rejected, or the target decodes nothing.
+        assert!(report.rejected > 0, "{}: no input was rejected", report.target);
+    }
+    assert!(failed.is_empty(), "problems in {failed:?} (above)");
+}
