@@ -81,7 +81,12 @@ fn main() -> std::process::ExitCode {
         let name = *target.name;
         let report = run(&mut target, args.seed, 0, args.cases, Limits::default(), |r| {
             if r.cases % 50_000 == 0 {
-                eprintln!("{name}: {} cases, {:.0} s", r.cases, r.seconds);
+                eprintln!(
+                    "{name}: {} cases, {:.0} s, {} problems so far",
+                    r.cases,
+                    r.seconds,
+                    r.findings.len()
+                );
             }
         });
         println!("{}", report.line());
