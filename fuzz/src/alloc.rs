@@ -49,7 +49,11 @@ fn digits(mut n: u64, buffer: &mut [u8; 20]) -> &[u8] {
 /// Says which case asked for what, without allocating (the allocator is the caller).
 fn refuse(size: usize) {
     let target = TARGET.load(Relaxed);
-    let name: &str = if target.is_null() { "?" } else { unsafe { *target } };
+    let name: &str = if target.is_null() {
+        "?"
+    } else {
+        unsafe { *target }
+    };
     let (mut a, mut b) = ([0u8; 20], [0u8; 20]);
     let mut err = std::io::stderr().lock();
     let _ = err.write_all(b"\nfuzz: refused an allocation of ");
@@ -58,7 +62,9 @@ fn refuse(size: usize) {
     let _ = err.write_all(name.as_bytes());
     let _ = err.write_all(b" case ");
     let _ = err.write_all(digits(CASE.load(Relaxed), &mut b));
-    let _ = err.write_all(b" (an unbounded allocation; replay it with fuzz-campaign --target NAME --case N)\n");
+    let _ = err.write_all(
+        b" (an unbounded allocation; replay it with fuzz-campaign --target NAME --case N)\n",
+    );
 }
 
 fn over_limit(size: usize) -> bool {

@@ -93,7 +93,10 @@ fn quiet_panics() {
                 .cloned()
                 .unwrap_or_else(|| "a panic".into()),
         };
-        let at = info.location().map(|l| format!(" at {l}")).unwrap_or_default();
+        let at = info
+            .location()
+            .map(|l| format!(" at {l}"))
+            .unwrap_or_default();
         LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("{message}{at}")));
     }));
 }
@@ -152,7 +155,12 @@ pub fn run(
         let rejected = match outcome {
             Ok(Ok(())) => continue,
             Ok(Err(e)) => e,
-            Err(_) => format!("panic: {}", LAST_PANIC.with(|p| p.borrow_mut().take()).unwrap_or_default()),
+            Err(_) => format!(
+                "panic: {}",
+                LAST_PANIC
+                    .with(|p| p.borrow_mut().take())
+                    .unwrap_or_default()
+            ),
         };
         report.findings.push(Finding {
             case: i as u64,

@@ -166,10 +166,7 @@ fn mutate(rng: &mut Stream, data: &mut Vec<u8>, seeds: &[Vec<u8>]) {
         7 => data.truncate(rng.between(0, len)),
         8 => {
             let other = &seeds[rng.below(seeds.len())];
-            let (cut, from) = (
-                rng.between(0, len),
-                rng.between(0, other.len()),
-            );
+            let (cut, from) = (rng.between(0, len), rng.between(0, other.len()));
             data.truncate(cut);
             data.extend_from_slice(&other[from..]);
         }
@@ -210,6 +207,10 @@ mod tests {
         }
         let distinct: std::collections::HashSet<Vec<u8>> =
             (0..200).map(|case| input(&seeds, 3, case)).collect();
-        assert!(distinct.len() > 150, "{} distinct inputs of 200", distinct.len());
+        assert!(
+            distinct.len() > 150,
+            "{} distinct inputs of 200",
+            distinct.len()
+        );
     }
 }

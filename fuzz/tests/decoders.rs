@@ -28,7 +28,11 @@ fn every_decoder_survives_mutated_and_random_input() {
             failed.push(report.target.clone());
         }
         // Some mutations stay valid and some are rejected, or the target decodes nothing.
-        assert!(report.rejected > 0, "{}: no input was rejected", report.target);
+        assert!(
+            report.rejected > 0,
+            "{}: no input was rejected",
+            report.target
+        );
     }
     assert!(failed.is_empty(), "problems in {failed:?} (above)");
 }

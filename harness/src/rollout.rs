@@ -151,7 +151,10 @@ pub fn rollout(
     while result.steps < env.config().max_steps {
         if let Some(signal) = crate::interrupt::requested() {
             result.interrupted = true;
-            let why = format!("abandoned: {} stopped the run", crate::interrupt::name(signal));
+            let why = format!(
+                "abandoned: {} stopped the run",
+                crate::interrupt::name(signal)
+            );
             return fail(result, env, why);
         }
         let observation = match env.observe() {

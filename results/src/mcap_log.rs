@@ -422,7 +422,11 @@ pub fn read(bytes: &[u8]) -> Result<Recorded, ReadError> {
             text
         })
     })
-    .map_err(|e| message_error.take().unwrap_or(ReadError::Format(e.to_string())))?;
+    .map_err(|e| {
+        message_error
+            .take()
+            .unwrap_or(ReadError::Format(e.to_string()))
+    })?;
     recorded.metadata = metadata.ok_or(ReadError::NoMetadata)?;
     Ok(recorded)
 }

@@ -109,7 +109,10 @@ impl<'a> Cursor<'a> {
 }
 
 /// Calls `visit` with the metadata records and the messages of `bytes`, in file order.
-pub fn read(bytes: &[u8], visit: &mut dyn FnMut(Item) -> Result<(), String>) -> Result<(), FormatError> {
+pub fn read(
+    bytes: &[u8],
+    visit: &mut dyn FnMut(Item) -> Result<(), String>,
+) -> Result<(), FormatError> {
     if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
         return Err(FormatError {
             offset: 0,
@@ -141,7 +144,10 @@ fn records(
         let len = c.u64("a record's length")?;
         let base = c.base + c.at;
         let mut body = Cursor {
-            bytes: c.take(len, &format!("record 0x{opcode:02x} at byte {}", c.base + start))?,
+            bytes: c.take(
+                len,
+                &format!("record 0x{opcode:02x} at byte {}", c.base + start),
+            )?,
             at: 0,
             base,
         };
@@ -160,7 +166,9 @@ fn records(
                 let channel = body.u16("a message's channel")?;
                 body.take(20, "a message's header")?;
                 let Some(topic) = channels.get(&channel) else {
-                    return Err(body.error(format!("a message on channel {channel}, which no channel record defines")));
+                    return Err(body.error(format!(
+                        "a message on channel {channel}, which no channel record defines"
+                    )));
                 };
                 let data = &body.bytes[body.at..];
                 visit(Item::Message { topic, data }).map_err(|why| body.error(why))?;
@@ -186,11 +194,15 @@ fn records(
                         let mut out = Vec::new();
                         zstd::stream::read::Decoder::new(compressed)
                             .and_then(|d| d.take(size + 1).read_to_end(&mut out))
-                            .map_err(|e| body.error(format!("a zstd chunk does not decompress: {e}")))?;
+                            .map_err(|e| {
+                                body.error(format!("a zstd chunk does not decompress: {e}"))
+                            })?;
                         out
                     }
                     other => {
-                        return Err(body.error(format!("chunk compression {other:?} is not supported (zstd or none)")))
+                        return Err(body.error(format!(
+                            "chunk compression {other:?} is not supported (zstd or none)"
+                        )))
                     }
                 };
                 if plain.len() as u64 != size {

@@ -63,19 +63,33 @@ fn a_full_disk_stops_the_run_with_the_io_code_and_resume_finishes_it() {
     for arg in run_args("30", &full) {
         command.push_str(&format!(" '{arg}'"));
     }
-    let output = Command::new("bash").args(["-c", &command]).output().unwrap();
+    let output = Command::new("bash")
+        .args(["-c", &command])
+        .output()
+        .unwrap();
     let err = stderr(&output);
     assert_eq!(output.status.code(), Some(3), "the I/O exit code: {err}");
     let csv = full.join("episodes.csv");
-    assert!(err.contains(&csv.display().to_string()), "the message names the file: {err}");
+    assert!(
+        err.contains(&csv.display().to_string()),
+        "the message names the file: {err}"
+    );
     assert!(err.contains("--resume"), "and says how to go on: {err}");
     let (kept, _) = records(&full);
-    assert!(!kept.is_empty() && kept.len() < 30, "{} episodes kept", kept.len());
+    assert!(
+        !kept.is_empty() && kept.len() < 30,
+        "{} episodes kept",
+        kept.len()
+    );
     let size = std::fs::metadata(&csv).unwrap().len();
     assert!(size <= 2 * 1024, "the limit held: {size} bytes");
     let by_key: std::collections::HashMap<_, _> = want.iter().map(|r| (r.key(), r)).collect();
     for r in &kept {
-        assert_eq!(r.without_timing(), by_key[&r.key()].without_timing(), "a kept row is whole");
+        assert_eq!(
+            r.without_timing(),
+            by_key[&r.key()].without_timing(),
+            "a kept row is whole"
+        );
     }
 
     // Space is back: --resume finishes the run.
@@ -103,8 +117,14 @@ fn interrupt(out: &Path, signal: &str, rows: usize) -> (Option<i32>, String) {
         if lines > rows {
             break;
         }
-        assert!(began.elapsed() < Duration::from_secs(120), "the run never got going");
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before the signal");
+        assert!(
+            began.elapsed() < Duration::from_secs(120),
+            "the run never got going"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before the signal"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     let sent = Command::new("kill")
@@ -126,12 +146,18 @@ fn sigterm_and_sigint_stop_the_run_cleanly_and_resume_finishes_it() {
         let out = tmp.path().join(signal);
         let (status, err) = interrupt(&out, signal, 5);
         assert_eq!(status, Some(code), "SIG{signal}: {err}");
-        assert!(err.contains(&format!("SIG{signal} stopped the run")), "{err}");
+        assert!(
+            err.contains(&format!("SIG{signal} stopped the run")),
+            "{err}"
+        );
         assert!(err.contains("--resume"), "{err}");
         let (kept, truncated) = records(&out);
         assert!(!truncated, "every row written whole");
         assert!(kept.len() >= 5 && kept.len() < 400, "{} rows", kept.len());
-        assert!(!out.join("summary.json").exists(), "an unfinished run has no summary");
+        assert!(
+            !out.join("summary.json").exists(),
+            "an unfinished run has no summary"
+        );
         resume(&out);
         let (got, _) = records(&out);
         assert_eq!(without_timing(&got), without_timing(&want), "SIG{signal}");

@@ -250,7 +250,10 @@ fn an_oversized_a_trickling_and_a_cut_short_answer_end_the_episode_in_time() {
     let cases = [
         (Behaviour::Oversized, "over the 16 MiB limit"),
         (Behaviour::Trickles, "no answer within 1 s"),
-        (Behaviour::ClosesMidFrame, "the server closed the connection"),
+        (
+            Behaviour::ClosesMidFrame,
+            "the server closed the connection",
+        ),
     ];
     for (i, (behaviour, error)) in cases.into_iter().enumerate() {
         let (url, _) = serve(behaviour);

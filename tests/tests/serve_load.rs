@@ -38,7 +38,10 @@ fn start(port: u16) -> Server {
         .unwrap();
     let began = Instant::now();
     while TcpStream::connect(("127.0.0.1", port)).is_err() {
-        assert!(began.elapsed() < Duration::from_secs(30), "the server never listened");
+        assert!(
+            began.elapsed() < Duration::from_secs(30),
+            "the server never listened"
+        );
         std::thread::sleep(Duration::from_millis(50));
     }
     Server(child)
@@ -83,9 +86,11 @@ type Socket = tungstenite::WebSocket<TcpStream>;
 
 fn connect(port: u16) -> Result<Socket, String> {
     let stream = TcpStream::connect(("127.0.0.1", port)).map_err(|e| e.to_string())?;
-    stream.set_read_timeout(Some(Duration::from_secs(30))).unwrap();
-    let (mut socket, _) = tungstenite::client(format!("ws://127.0.0.1:{port}"), stream)
-        .map_err(|e| e.to_string())?;
+    stream
+        .set_read_timeout(Some(Duration::from_secs(30)))
+        .unwrap();
+    let (mut socket, _) =
+        tungstenite::client(format!("ws://127.0.0.1:{port}"), stream).map_err(|e| e.to_string())?;
     match socket.read() {
         Ok(Message::Binary(_)) => Ok(socket),
         other => Err(format!("no metadata frame: {other:?}")),
@@ -131,7 +136,11 @@ fn client(port: u16, id: u64, stop: Arc<AtomicBool>, cut_once: bool) -> Vec<f64>
         };
         latencies.push(t.elapsed().as_secs_f64() * 1e3);
         let actions = decode_array(get(&answer, "actions").unwrap()).unwrap();
-        assert_eq!(actions.values, expected(seed), "client {id} seed {seed}: another's answer");
+        assert_eq!(
+            actions.values,
+            expected(seed),
+            "client {id} seed {seed}: another's answer"
+        );
     }
     latencies
 }
@@ -169,7 +178,9 @@ fn sixteen_clients_get_their_own_answers_with_flat_memory_and_a_connection_limit
         if refused.is_none() && began.elapsed() > Duration::from_secs(seconds / 2) {
             // A 17th client while the 16 are connected.
             let mut stream = TcpStream::connect(("127.0.0.1", port)).unwrap();
-            stream.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+            stream
+                .set_read_timeout(Some(Duration::from_secs(10)))
+                .unwrap();
             stream
                 .write_all(
                     b"GET / HTTP/1.1\r\nHost: 127.0.0.1\r\nUpgrade: websocket\r\nConnection: Upgrade\r\n\
@@ -189,7 +200,10 @@ fn sixteen_clients_get_their_own_answers_with_flat_memory_and_a_connection_limit
     latencies.sort_by(f64::total_cmp);
     let refused = refused.expect("the 17th client was tried");
     assert!(refused.starts_with("HTTP/1.1 503"), "{refused}");
-    assert!(refused.contains("all 16 connections are in use"), "{refused}");
+    assert!(
+        refused.contains("all 16 connections are in use"),
+        "{refused}"
+    );
     // Memory: the second half of the run against the first (allocator caches settle early).
     let half = memory.len() / 2;
     let first = memory[..half].iter().cloned().fold(f64::MIN, f64::max);
@@ -205,7 +219,11 @@ fn sixteen_clients_get_their_own_answers_with_flat_memory_and_a_connection_limit
         latencies.last().unwrap(),
         memory[0],
     );
-    assert!(latencies.len() > CLIENTS * 10, "{} requests", latencies.len());
+    assert!(
+        latencies.len() > CLIENTS * 10,
+        "{} requests",
+        latencies.len()
+    );
     assert!(
         last <= first * 1.1 + 8.0,
         "memory grew: {first:.1} MiB, then {last:.1} MiB ({memory:?})"

@@ -66,7 +66,10 @@ fn main() -> std::process::ExitCode {
     }
     let known = targets::names();
     if let Some(bad) = args.target.iter().find(|t| !known.contains(&t.as_str())) {
-        eprintln!("error: --target {bad}: no such target; the targets are {}", known.join(", "));
+        eprintln!(
+            "error: --target {bad}: no such target; the targets are {}",
+            known.join(", ")
+        );
         return std::process::ExitCode::from(2);
     }
     all.retain(|t| args.target.is_empty() || args.target.iter().any(|n| n == *t.name));
@@ -74,26 +77,41 @@ fn main() -> std::process::ExitCode {
     for mut target in all {
         if let Some(case) = args.case {
             let input = mutate::input(&target.seeds, args.seed, case);
-            println!("{} case {case}: {} bytes\n{:?}", target.name, input.len(), String::from_utf8_lossy(&input));
+            println!(
+                "{} case {case}: {} bytes\n{:?}",
+                target.name,
+                input.len(),
+                String::from_utf8_lossy(&input)
+            );
             println!("-> {:?}", (target.decode)(&input));
             continue;
         }
         let name = *target.name;
-        let report = run(&mut target, args.seed, 0, args.cases, Limits::default(), |r| {
-            if r.cases % 50_000 == 0 {
-                eprintln!(
-                    "{name}: {} cases, {:.0} s, {} problems so far",
-                    r.cases,
-                    r.seconds,
-                    r.findings.len()
-                );
-            }
-        });
+        let report = run(
+            &mut target,
+            args.seed,
+            0,
+            args.cases,
+            Limits::default(),
+            |r| {
+                if r.cases % 50_000 == 0 {
+                    eprintln!(
+                        "{name}: {} cases, {:.0} s, {} problems so far",
+                        r.cases,
+                        r.seconds,
+                        r.findings.len()
+                    );
+                }
+            },
+        );
         println!("{}", report.line());
         for f in &report.findings {
             println!("  case {}: {:?}", f.case, f.problem);
             let _ = std::fs::create_dir_all(&args.findings);
-            let _ = std::fs::write(args.findings.join(format!("{}-{}.bin", name, f.case)), &f.input);
+            let _ = std::fs::write(
+                args.findings.join(format!("{}-{}.bin", name, f.case)),
+                &f.input,
+            );
         }
         problems += report.findings.len();
         if let Some(path) = &args.report {

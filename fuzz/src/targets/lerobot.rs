@@ -14,7 +14,10 @@ fn exported(scratch: &Scratch) -> Vec<(String, Vec<u8>)> {
     scratch.write("demos/manifest.json", &demos::manifest_of(2, &["front"], 8));
     let png = results::png::rgb_png(8, 8, &[90u8; 8 * 8 * 3]).expect("a PNG");
     for (episode, steps) in [("close_box-e000", 3), ("close_box-e001", 3)] {
-        scratch.write(&format!("demos/{episode}/steps.jsonl"), &demos::steps(steps));
+        scratch.write(
+            &format!("demos/{episode}/steps.jsonl"),
+            &demos::steps(steps),
+        );
         for step in 0..steps {
             scratch.write(&format!("demos/{episode}/front/{step:06}.png"), &png);
         }
@@ -23,8 +26,13 @@ fn exported(scratch: &Scratch) -> Vec<(String, Vec<u8>)> {
         video: Video::None,
         ..ExportOptions::default()
     };
-    export(&scratch.path("demos"), &scratch.path("lerobot"), &options, &mut |_, _| {})
-        .expect("the export");
+    export(
+        &scratch.path("demos"),
+        &scratch.path("lerobot"),
+        &options,
+        &mut |_, _| {},
+    )
+    .expect("the export");
     let root = scratch.path("lerobot");
     let mut files = Vec::new();
     let mut stack = vec![root.clone()];
@@ -34,7 +42,11 @@ fn exported(scratch: &Scratch) -> Vec<(String, Vec<u8>)> {
             if path.is_dir() {
                 stack.push(path);
             } else {
-                let name = path.strip_prefix(&root).expect("inside").display().to_string();
+                let name = path
+                    .strip_prefix(&root)
+                    .expect("inside")
+                    .display()
+                    .to_string();
                 files.push((name, std::fs::read(&path).expect("a file")));
             }
         }
@@ -71,7 +83,15 @@ fn target(name: &'static &'static str, reads: &'static str, file: &'static str) 
 
 pub(super) fn targets() -> Vec<Target> {
     vec![
-        target(&"lerobot_info", "a LeRobot dataset's `meta/info.json` (`harness train --data`)", INFO),
-        target(&"lerobot_data", "a LeRobot dataset's data parquet file (`harness train --data`)", DATA),
+        target(
+            &"lerobot_info",
+            "a LeRobot dataset's `meta/info.json` (`harness train --data`)",
+            INFO,
+        ),
+        target(
+            &"lerobot_data",
+            "a LeRobot dataset's data parquet file (`harness train --data`)",
+            DATA,
+        ),
     ]
 }

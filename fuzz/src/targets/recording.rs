@@ -19,7 +19,8 @@ fn recording(scratch: &Scratch) -> Vec<u8> {
         cy: 2.0,
     };
     let png = results::png::rgb_png(4, 4, &[128u8; 4 * 4 * 3]).expect("a PNG");
-    let mut log = EpisodeLog::create(&path, &[("front".into(), camera)], "ee_pose").expect("created");
+    let mut log =
+        EpisodeLog::create(&path, &[("front".into(), camera)], "ee_pose").expect("created");
     for step in 0..3usize {
         log.step(&StepLog {
             time_ns: step as u64 * 50_000_000,

@@ -17,7 +17,11 @@ fn key(name: &str) -> Value {
 
 fn response(rows: usize, dim: usize, extra: bool) -> Vec<u8> {
     let values: Vec<f64> = (0..rows * dim).map(|i| 0.01 * i as f64 - 0.2).collect();
-    let shape: Vec<usize> = if rows == 1 { vec![dim] } else { vec![rows, dim] };
+    let shape: Vec<usize> = if rows == 1 {
+        vec![dim]
+    } else {
+        vec![rows, dim]
+    };
     let mut map = vec![(key("actions"), f32_array(&values, &shape))];
     if extra {
         map.push((
@@ -32,7 +36,10 @@ fn observation(side: usize, robot_state: bool) -> Vec<u8> {
     let image: Vec<u8> = (0..side * side * 3).map(|i| (i * 7 % 251) as u8).collect();
     let mut map = vec![
         (key("observation/image"), u8_array(&image, &[side, side, 3])),
-        (key("observation/wrist_image"), u8_array(&image, &[side, side, 3])),
+        (
+            key("observation/wrist_image"),
+            u8_array(&image, &[side, side, 3]),
+        ),
         (key("prompt"), key("close the box")),
         (key("episode/task"), key("close_box")),
         (key("episode/variation"), Value::from(0u64)),
@@ -52,7 +59,11 @@ fn client_target() -> Target {
     Target {
         name: &"remote_response",
         reads: "a policy server's msgpack response (`--policy remote`)",
-        seeds: vec![response(8, 7, true), response(1, 7, false), response(16, 7, false)],
+        seeds: vec![
+            response(8, 7, true),
+            response(1, 7, false),
+            response(16, 7, false),
+        ],
         decode: Box::new(|bytes| decode_response(bytes, ActionMode::EeDelta, URL).map(|_| ())),
         names_input: Box::new(|m| m.contains(URL)),
     }
@@ -62,16 +73,25 @@ fn server_target() -> Target {
     Target {
         name: &"serve_request",
         reads: "a client's msgpack observation (`harness serve`)",
-        seeds: vec![observation(16, false), observation(8, true), observation(128, false)],
+        seeds: vec![
+            observation(16, false),
+            observation(8, true),
+            observation(128, false),
+        ],
         decode: Box::new(|bytes| {
             let obs = decode(bytes)?;
-            let prompt = get(&obs, "prompt").and_then(Value::as_str).unwrap_or_default();
+            let prompt = get(&obs, "prompt")
+                .and_then(Value::as_str)
+                .unwrap_or_default();
             observation_from(&obs, 0, prompt.to_string())?;
             expert_request(&obs).map(|_| ())
         }),
         // The server answers a client, so an error names what in the frame is wrong.
         names_input: Box::new(|m| {
-            m.contains("msgpack") || m.contains("observation") || m.contains("episode/") || m.contains("task")
+            m.contains("msgpack")
+                || m.contains("observation")
+                || m.contains("episode/")
+                || m.contains("task")
         }),
     }
 }

@@ -54,8 +54,18 @@ fn binary_stl() -> Vec<u8> {
         ]
     };
     let faces = [
-        [0, 2, 1], [1, 2, 3], [4, 5, 6], [5, 7, 6], [0, 1, 4], [1, 5, 4],
-        [2, 6, 3], [3, 6, 7], [0, 4, 2], [2, 4, 6], [1, 3, 5], [3, 7, 5],
+        [0, 2, 1],
+        [1, 2, 3],
+        [4, 5, 6],
+        [5, 7, 6],
+        [0, 1, 4],
+        [1, 5, 4],
+        [2, 6, 3],
+        [3, 6, 7],
+        [0, 4, 2],
+        [2, 4, 6],
+        [1, 3, 5],
+        [3, 7, 5],
     ];
     let mut out = vec![0u8; 80];
     out[..11].copy_from_slice(b"binary cube");
@@ -127,7 +137,9 @@ fn mesh_target(
     seeds: Vec<Vec<u8>>,
 ) -> Target {
     let robot = TinyRobot::new(file);
-    let mesh = robot.scratch.path(&format!("tiny_description/meshes/{file}"));
+    let mesh = robot
+        .scratch
+        .path(&format!("tiny_description/meshes/{file}"));
     Target {
         name,
         reads,
@@ -142,9 +154,16 @@ fn mesh_target(
 
 /// `harness robot ARGS...` parsed as the binary parses it, `value` as the last argument.
 fn parse(args: &[&str], value: &[u8]) -> Result<RobotCommand, String> {
-    let mut argv: Vec<OsString> = ["harness", "robot"].iter().chain(args).map(OsString::from).collect();
+    let mut argv: Vec<OsString> = ["harness", "robot"]
+        .iter()
+        .chain(args)
+        .map(OsString::from)
+        .collect();
     argv.push(OsString::from_vec(value.to_vec()));
-    match Cli::try_parse_from(argv).map_err(|e| e.to_string())?.command {
+    match Cli::try_parse_from(argv)
+        .map_err(|e| e.to_string())?
+        .command
+    {
         Some(Command::Robot(command)) => Ok(command),
         other => Err(format!("not a robot command: {other:?}")),
     }
@@ -164,7 +183,9 @@ fn joints_target() -> Target {
                 joints,
                 frame,
                 ..
-            } => fk_report(&source, &joints, &frame).map(|_| ()).map_err(|e| e.to_string()),
+            } => fk_report(&source, &joints, &frame)
+                .map(|_| ())
+                .map_err(|e| e.to_string()),
             other => Err(format!("parsed as {other:?}")),
         }),
         names_input: Box::new(|m| m.contains("--joints") || m.contains("<JOINTS>")),
@@ -180,7 +201,9 @@ fn pose_target() -> Target {
             b"0.3,-0.2,0.6,0.707,0.707,0,0".to_vec(),
         ],
         decode: Box::new(|bytes| match parse(&["ik", "--pose"], bytes)? {
-            RobotCommand::Ik { pose, .. } => target_pose(&pose).map(|_| ()).map_err(|e| e.to_string()),
+            RobotCommand::Ik { pose, .. } => {
+                target_pose(&pose).map(|_| ()).map_err(|e| e.to_string())
+            }
             other => Err(format!("parsed as {other:?}")),
         }),
         names_input: Box::new(|m| m.contains("--pose") || m.contains("<POSE>")),

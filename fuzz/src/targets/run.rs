@@ -56,7 +56,11 @@ fn run_folder(shard: Option<Shard>, done: usize) -> (Vec<u8>, Vec<u8>) {
             first_success_step: (p.key.trial % 2 == 0).then_some(3),
             steps: 3,
             control_steps: 60,
-            status: if p.key.trial % 2 == 0 { Status::Ok } else { Status::Timeout },
+            status: if p.key.trial % 2 == 0 {
+                Status::Ok
+            } else {
+                Status::Timeout
+            },
             error: String::new(),
             progress: Some(0.5),
             rejected_actions: 0,
@@ -149,7 +153,9 @@ fn merge_target() -> Target {
             scratch.write("shard1/run.json", &run1);
             scratch.write("shard1/episodes.csv", bytes);
             let out = scratch.path("merged");
-            let merged = merge(&dirs, &out, true).map(|_| ()).map_err(|e| e.to_string());
+            let merged = merge(&dirs, &out, true)
+                .map(|_| ())
+                .map_err(|e| e.to_string());
             let _ = std::fs::remove_dir_all(out);
             merged
         }),
@@ -165,7 +171,10 @@ fn config_target() -> Target {
     Target {
         name: &"run_config",
         reads: "the `--config` TOML file (then resolved and planned)",
-        seeds: vec![CONFIG.as_bytes().to_vec(), b"tasks = [\"all\"]\ntrials = 1\n".to_vec()],
+        seeds: vec![
+            CONFIG.as_bytes().to_vec(),
+            b"tasks = [\"all\"]\ntrials = 1\n".to_vec(),
+        ],
         decode: Box::new(move |bytes| {
             let _folder = &scratch;
             std::fs::write(&path, bytes).expect("a scratch file");
@@ -176,12 +185,19 @@ fn config_target() -> Target {
             .with_file()
             .map_err(|e| e.to_string())?;
             let config = resolve(&args).map_err(|e| e.to_string())?;
-            let shard = args.shard.as_deref().map(Shard::parse).transpose().map_err(|e| e.to_string())?;
+            let shard = args
+                .shard
+                .as_deref()
+                .map(Shard::parse)
+                .transpose()
+                .map_err(|e| e.to_string())?;
             plan::plan(&config, shard).map_err(|e| e.to_string())?;
             Ok(())
         }),
         // Values from the file are checked as options: the message names the file or the option.
-        names_input: Box::new(move |m| mentions(m, &named) || m.contains("--") || m.contains("task")),
+        names_input: Box::new(move |m| {
+            mentions(m, &named) || m.contains("--") || m.contains("task")
+        }),
     }
 }
 

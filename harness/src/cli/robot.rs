@@ -5,11 +5,11 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 
 use clap::{Args, Subcommand};
+use nalgebra::Isometry3;
 use robots::ik::{self, IkError, IkOptions};
 use robots::kinematics::{link_poses, SerialChain};
 use robots::panda::{self, resolve_frame};
 use robots::pose::{pose_from_xyz_wxyz, PlainPose};
-use nalgebra::Isometry3;
 use robots::{JointKind, LinkId, LoadOptions, RobotModel};
 use serde::Serialize;
 

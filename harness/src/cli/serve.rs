@@ -72,7 +72,9 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
         max_connections: args.max_connections,
     };
     if config.max_connections == 0 {
-        return Err(Failure::Input("--max-connections must be at least 1".into()));
+        return Err(Failure::Input(
+            "--max-connections must be at least 1".into(),
+        ));
     }
     let listener = TcpListener::bind((args.host.as_str(), args.port)).map_err(|e| {
         Failure::Input(format!("cannot listen on {}:{}: {e}", args.host, args.port))

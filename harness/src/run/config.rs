@@ -412,7 +412,10 @@ impl RunConfig {
             return Err("max_steps must be at least 1".into());
         }
         if self.image_size == 0 || self.image_size > 2048 {
-            return Err(format!("image_size must be in 1..=2048, got {}", self.image_size));
+            return Err(format!(
+                "image_size must be in 1..=2048, got {}",
+                self.image_size
+            ));
         }
         for name in &self.tasks {
             let task = tasks::lookup(name)?;

@@ -47,7 +47,11 @@ pub fn plan(config: &RunConfig, shard: Option<Shard>) -> Result<Vec<PlannedEpiso
     let mut total: usize = 0;
     for name in &config.tasks {
         let task = tasks::lookup(name).map_err(Failure::Input)?;
-        let variations = if config.variation.is_some() { 1 } else { task.variations() };
+        let variations = if config.variation.is_some() {
+            1
+        } else {
+            task.variations()
+        };
         total = [variations, config.runs, config.trials]
             .iter()
             .try_fold(1usize, |n, &k| n.checked_mul(k))

@@ -177,7 +177,10 @@ pub(crate) fn load_data(
     if episodes.is_empty() {
         return Err(TrainError::Input(format!(
             "--data {}: no episode has a step",
-            dirs.iter().map(|d| d.display().to_string()).collect::<Vec<_>>().join(", ")
+            dirs.iter()
+                .map(|d| d.display().to_string())
+                .collect::<Vec<_>>()
+                .join(", ")
         )));
     }
     Ok((episodes, mode, image_size))

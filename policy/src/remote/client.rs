@@ -293,7 +293,8 @@ fn read(
     url: &str,
     timeout_s: f64,
 ) -> Result<Value, String> {
-    socket.get_mut().deadline = Some(Instant::now() + Duration::from_secs_f64(timeout_s.max(0.001)));
+    socket.get_mut().deadline =
+        Some(Instant::now() + Duration::from_secs_f64(timeout_s.max(0.001)));
     loop {
         match socket.read() {
             Ok(Message::Binary(bytes)) => {
