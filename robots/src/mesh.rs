@@ -65,7 +65,7 @@ fn check_collada_sizes(bytes: &[u8]) -> Result<(), String> {
         let inputs = node
             .children()
             .filter(|c| c.has_tag_name("input"))
-            .map(|c| number(c, "offset") + 1)
+            .map(|c| number(c, "offset").saturating_add(1))
             .max()
             .unwrap_or(1);
         let vertices: u64 = node

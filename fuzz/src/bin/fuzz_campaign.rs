@@ -87,6 +87,7 @@ fn main() -> std::process::ExitCode {
             continue;
         }
         let name = *target.name;
+        let mut shown = 0;
         let report = run(
             &mut target,
             args.seed,
@@ -94,6 +95,11 @@ fn main() -> std::process::ExitCode {
             args.cases,
             Limits::default(),
             |r| {
+                // Findings as they come, so that a campaign cut short still shows them.
+                for f in &r.findings[shown..] {
+                    eprintln!("{name}: case {}: {:?}", f.case, f.problem);
+                }
+                shown = r.findings.len();
                 if r.cases % 50_000 == 0 {
                     eprintln!(
                         "{name}: {} cases, {:.0} s, {} problems so far",
