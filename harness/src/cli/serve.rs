@@ -66,7 +66,10 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
         action_mode: args
             .action_mode
             .as_deref()
-            .map(crate::run::config::parse_action_mode)
+            .map(|name| {
+                crate::run::config::parse_action_mode(name)
+                    .map_err(|e| Failure::Input(format!("--action-mode {name}: {e}")))
+            })
             .transpose()?,
         connections: args.connections,
         max_connections: args.max_connections,

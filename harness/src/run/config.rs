@@ -274,7 +274,7 @@ pub fn parse_cameras(list: &str) -> Vec<String> {
 }
 
 pub fn parse_grasp(name: &str) -> Result<GraspMode, Failure> {
-    GraspMode::parse(name).map_err(Failure::Input)
+    GraspMode::parse(name).map_err(|e| Failure::Input(format!("--grasp {name}: {e}")))
 }
 
 /// Resolves the experiment's settings (defaults filled, every value checked).
@@ -295,7 +295,10 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
     let action_mode = args
         .action_mode
         .as_deref()
-        .map(parse_action_mode)
+        .map(|name| {
+            parse_action_mode(name)
+                .map_err(|e| Failure::Input(format!("--action-mode {name}: {e}")))
+        })
         .transpose()?;
     let cameras = parse_cameras(args.cameras.as_deref().unwrap_or("front,wrist"));
     let image_size = args.image_size.unwrap_or(128);
