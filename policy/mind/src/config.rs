@@ -486,8 +486,72 @@ impl MindConfig {
         self.image_size >> (self.autoencoder.channel_mult.len() - 1)
     }
 
+    /// Every size within what a network on this harness can be (far above the `base` preset),
+    /// so that a corrupt or hand-edited `config.json` is refused by name instead of building a
+    /// network whose sizes overflow or exhaust memory.
+    fn check_sizes(&self) -> Result<(), String> {
+        let (a, u, t, m, d) = (
+            &self.autoencoder,
+            &self.unet,
+            &self.text,
+            &self.matcher,
+            &self.dit,
+        );
+        let sizes: [(&str, usize, usize, usize); 27] = [
+            ("image_size", self.image_size, 1, 2048),
+            ("frames", self.frames, 1, 64),
+            ("autoencoder.base_channels", a.base_channels, 1, 1024),
+            ("autoencoder.channel_mult (levels)", a.channel_mult.len(), 1, 8),
+            ("autoencoder.res_blocks", a.res_blocks, 0, 16),
+            ("autoencoder.latent_channels", a.latent_channels, 1, 64),
+            ("unet.model_channels", u.model_channels, 1, 2048),
+            ("unet.channel_mult (levels)", u.channel_mult.len(), 1, 8),
+            ("unet.res_blocks", u.res_blocks, 0, 16),
+            ("unet.attention_resolutions (count)", u.attention_resolutions.len(), 0, 8),
+            ("unet.head_channels", u.head_channels, 1, 1024),
+            ("text.context_length", t.context_length, 1, 512),
+            ("text.width", t.width, 1, 4096),
+            ("text.layers", t.layers, 0, 64),
+            ("text.heads", t.heads, 1, 64),
+            ("text.context_dim", t.context_dim, 1, 4096),
+            ("matcher.embed_dim", m.embed_dim, 1, 4096),
+            ("matcher.hidden_dim", m.hidden_dim, 1, 4096),
+            ("matcher.layers", m.layers, 0, 64),
+            ("matcher.heads", m.heads, 1, 64),
+            ("matcher.tokens", m.tokens, 1, 256),
+            ("dit.depth", d.depth, 0, 64),
+            ("dit.hidden", d.hidden, 1, 4096),
+            ("dit.heads", d.heads, 1, 64),
+            ("dit.mlp_ratio", d.mlp_ratio, 1, 16),
+            ("dit.chunk", d.chunk, 1, 1024),
+            ("hidiff.train_steps", self.hidiff.train_steps, 1, 100_000),
+        ];
+        for (name, value, low, high) in sizes {
+            if !(low..=high).contains(&value) {
+                return Err(format!("{name} {value} is outside {low}..={high}"));
+            }
+        }
+        if !(1..=100_000).contains(&self.lodiff.train_steps) {
+            return Err(format!(
+                "lodiff.train_steps {} is outside 1..=100000",
+                self.lodiff.train_steps
+            ));
+        }
+        for (name, mults) in [
+            ("autoencoder.channel_mult", &a.channel_mult),
+            ("unet.channel_mult", &u.channel_mult),
+            ("unet.attention_resolutions", &u.attention_resolutions),
+        ] {
+            if let Some(bad) = mults.iter().find(|&&k| !(1..=64).contains(&k)) {
+                return Err(format!("{name} holds {bad}, outside 1..=64"));
+            }
+        }
+        Ok(())
+    }
+
     /// Checks the shapes fit together; the message names the offending field.
     pub fn validate(&self) -> Result<(), String> {
+        self.check_sizes()?;
         let check = |ok: bool, message: String| if ok { Ok(()) } else { Err(message) };
         check(self.frames >= 1, "frames must be at least 1".into())?;
         check(
