@@ -4,7 +4,7 @@
 //! The result is a pure function of (chain, target, start, options): restarts draw from a ChaCha8
 //! stream seeded by [`IkOptions::seed`], so the same call always returns the same joints.
 
-use nalgebra::{DMatrix, DVector, Isometry3, Matrix6, Vector6};
+use nalgebra::{DVector, Isometry3, Matrix6, Matrix6xX, Vector6};
 use rand_chacha::rand_core::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
@@ -196,18 +196,18 @@ fn descend(
         let mut dq = DVector::zeros(n);
         let mut solved = false;
         for _pass in 0..2 {
-            let jjt: Matrix6<f64> =
-                &active * active.transpose() + Matrix6::identity() * (damping * damping);
+            let jjt = gram(&active) + Matrix6::identity() * (damping * damping);
             let Some(cholesky) = jjt.cholesky() else {
                 break;
             };
             dq = active.transpose() * cholesky.solve(&error);
             if nullspace_gain > 0.0 {
-                // N = I - J^+ J with the damped pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1.
-                let pinv_j: DMatrix<f64> = active.transpose() * cholesky.solve(&active);
+                // N = I - J^+ J with the damped pseudo-inverse J^+ = J^T (J J^T + lambda^2 I)^-1,
+                // applied to the pull as matrix-vector products (see `gram` for why).
                 let pull =
                     DVector::from_iterator(n, (0..n).map(|i| nullspace_gain * (rest[i] - q[i])));
-                dq += &pull - pinv_j * &pull;
+                let through = active.transpose() * cholesky.solve(&(&active * &pull));
+                dq += &pull - through;
             }
             solved = true;
             let mut pinned = false;
@@ -249,6 +249,20 @@ fn descend(
         }
     }
     (q, iterations)
+}
+
+/// `J J^T`, summed in a fixed order. nalgebra hands a product of dynamically sized matrices
+/// larger than 5x5 to matrixmultiply, which picks an AVX2+FMA, AVX or SSE kernel at run time, so
+/// the same IK call gave joints differing in the last bits from one CPU to another (and a MinD
+/// episode diverged). Matrix-vector products stay in nalgebra's own loops and need no care.
+fn gram(jacobian: &Matrix6xX<f64>) -> Matrix6<f64> {
+    Matrix6::from_fn(|i, j| {
+        let mut sum = 0.0;
+        for k in 0..jacobian.ncols() {
+            sum += jacobian[(i, k)] * jacobian[(j, k)];
+        }
+        sum
+    })
 }
 
 /// Uniform in the position limits; unlimited joints draw from [-pi, pi].
