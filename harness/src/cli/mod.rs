@@ -94,6 +94,7 @@ pub enum Command {
         mut_arg("perturb", |a| a.hide(true)),
         mut_arg("resume", |a| a.hide(true)),
         mut_arg("shard", |a| a.hide(true)),
+        mut_arg("shard_count", |a| a.hide(true)),
         mut_arg("out", |a| a.help(
             "The campaign's folder: one run folder per condition (none/, FACTOR=LEVEL/) and \
              robustness.{md,csv,json,svg}; the same --out again finishes a killed campaign \

@@ -28,11 +28,26 @@ pub fn evaluation(args: RunArgs) -> Result<Evaluation, Failure> {
     }
     let args = args.with_file()?;
     let config = config::resolve(&args)?;
-    let shard = args
-        .shard
-        .as_deref()
-        .map(config::Shard::parse)
-        .transpose()?;
+    let shard = match args.shard.as_deref() {
+        Some("auto") => {
+            let env = |name: &str| std::env::var(name).ok().filter(|v| !v.is_empty());
+            let resolved = crate::run::scheduler::resolve_auto(args.shard_count, &env)?;
+            tracing::info!(
+                "--shard auto: shard {}/{} from {}",
+                resolved.shard.index,
+                resolved.shard.count,
+                resolved.source
+            );
+            Some(resolved.shard)
+        }
+        Some(spec) if args.shard_count.is_some() => {
+            return Err(Failure::Input(format!(
+                "--shard-count goes with --shard auto; --shard {spec} already gives the count"
+            )))
+        }
+        Some(spec) => Some(config::Shard::parse(spec)?),
+        None => None,
+    };
     let out = args
         .out
         .clone()

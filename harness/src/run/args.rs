@@ -120,8 +120,15 @@ pub struct RunArgs {
     #[serde(skip)]
     pub resume: Option<PathBuf>,
     /// Run only slice i of N of all episodes (i in 0..N), for job arrays; `harness merge` joins them.
-    #[arg(long, value_name = "i/N")]
+    /// `auto` takes i and N from the scheduler: Slurm's SLURM_ARRAY_TASK_ID with the array's
+    /// SLURM_ARRAY_TASK_MIN/MAX/STEP or COUNT, a Kubernetes Indexed Job's JOB_COMPLETION_INDEX
+    /// (with --shard-count), or RANK and WORLD_SIZE (torchrun, Ray).
+    #[arg(long, value_name = "i/N|auto")]
     pub shard: Option<String>,
+    /// The number of shards for `--shard auto` where the scheduler does not export it (a
+    /// Kubernetes Indexed Job's completions); elsewhere it must agree with the scheduler's.
+    #[arg(long, value_name = "N", requires = "shard")]
+    pub shard_count: Option<usize>,
     /// A TOML file with any of these options (keys as the long names with `_`: trials = 25,
     /// tasks = ["close_box"], ...); the command line wins.
     #[arg(long, value_name = "FILE")]

@@ -16,6 +16,7 @@ pub mod merge;
 pub mod output;
 pub mod plan;
 pub mod policies;
+pub mod scheduler;
 pub mod workers;
 
 use std::collections::HashSet;
