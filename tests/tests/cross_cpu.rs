@@ -57,7 +57,10 @@ fn mind_episodes_replay_bit_for_bit_on_an_instruction_set_without_avx_or_fma() {
         let natively = Command::new(harness_bin());
         let mut emulated = Command::new(qemu);
         emulated.args(["-cpu", "Nehalem"]).arg(harness_bin());
-        for (how, mut command) in [("natively", natively), ("under qemu -cpu Nehalem", emulated)] {
+        for (how, mut command) in [
+            ("natively", natively),
+            ("under qemu -cpu Nehalem", emulated),
+        ] {
             let output = command
                 .args(["replay", "--verify"])
                 .arg(&recording)

@@ -162,12 +162,21 @@ impl SlurmCluster {
             .lines()
             .filter_map(|line| {
                 let mut parts = line.split_whitespace().map(str::to_string);
-                Some((parts.next()?, parts.next()?, parts.next().unwrap_or_default()))
+                Some((
+                    parts.next()?,
+                    parts.next()?,
+                    parts.next().unwrap_or_default(),
+                ))
             })
             .collect()
     }
 
-    fn wait_until(&self, what: &str, deadline: Duration, done: impl Fn(&[(String, String, String)]) -> bool) {
+    fn wait_until(
+        &self,
+        what: &str,
+        deadline: Duration,
+        done: impl Fn(&[(String, String, String)]) -> bool,
+    ) {
         let began = Instant::now();
         loop {
             let queue = self.queue();
@@ -196,9 +205,13 @@ impl Drop for SlurmCluster {
 /// Whether this machine can run the Slurm test: the daemons are installed and we are root. Under
 /// CI (`CI` set) a missing piece fails the test instead of skipping it.
 fn slurm_available() -> bool {
-    let installed = ["/usr/sbin/slurmctld", "/usr/sbin/slurmd", "/usr/sbin/munged"]
-        .iter()
-        .all(|p| Path::new(p).exists());
+    let installed = [
+        "/usr/sbin/slurmctld",
+        "/usr/sbin/slurmd",
+        "/usr/sbin/munged",
+    ]
+    .iter()
+    .all(|p| Path::new(p).exists());
     let root = Command::new("id")
         .arg("-u")
         .output()
@@ -267,9 +280,11 @@ fn a_slurm_job_array_and_its_merge_equal_an_unsharded_run_after_a_shard_is_kille
 
     // Submitting the same run again: shards 0 and 2 find nothing left to do, shard 1 resumes.
     let (again, merge_again) = submit(&cluster, &run_dir);
-    cluster.wait_until("the second array and merge finish", Duration::from_secs(180), |q| {
-        q.is_empty()
-    });
+    cluster.wait_until(
+        "the second array and merge finish",
+        Duration::from_secs(180),
+        |q| q.is_empty(),
+    );
     check_merged(&run_dir, &want);
     let log = std::fs::read_to_string(run_dir.join(format!("harness-eval-{again}_1.out")))
         .expect("shard 1's second log");
@@ -336,7 +351,10 @@ fn the_ray_driver_retries_a_killed_shard_and_merges_to_an_unsharded_run() {
     };
     let text = output_text(&output);
     assert!(output.status.success(), "the Ray driver failed: {text}");
-    assert!(text.contains("3/3 shards done, 40 episodes finished"), "{text}");
+    assert!(
+        text.contains("3/3 shards done, 40 episodes finished"),
+        "{text}"
+    );
     check_merged(&run_dir, &want);
     eprintln!(
         "Ray: shard 1 killed after {rows} episodes, retried and merged in {:.1} s",
@@ -369,12 +387,19 @@ fn pod_command(python: &str, manifest: &Path) -> String {
 /// on the PATH and `/runs` moved into the test's folder.
 fn pod(command: &str, runs: &Path, index: Option<usize>) -> std::process::Child {
     let bin_dir = harness_bin().parent().unwrap().to_path_buf();
-    let path = format!("{}:{}", bin_dir.display(), std::env::var("PATH").unwrap_or_default());
+    let path = format!(
+        "{}:{}",
+        bin_dir.display(),
+        std::env::var("PATH").unwrap_or_default()
+    );
     let mut pod = Command::new("/bin/sh");
-    pod.args(["-c", &command.replace("/runs/", &format!("{}/", runs.display()))])
-        .env("PATH", path)
-        .stdout(std::process::Stdio::null())
-        .stderr(std::process::Stdio::piped());
+    pod.args([
+        "-c",
+        &command.replace("/runs/", &format!("{}/", runs.display())),
+    ])
+    .env("PATH", path)
+    .stdout(std::process::Stdio::null())
+    .stderr(std::process::Stdio::piped());
     if let Some(i) = index {
         pod.env("JOB_COMPLETION_INDEX", i.to_string());
     }
@@ -391,7 +416,10 @@ fn the_kubernetes_indexed_job_commands_shard_resume_and_merge_to_an_unsharded_ru
         .status()
         .is_ok_and(|s| s.success())
     {
-        assert!(std::env::var_os("CI").is_none(), "{python} has no PyYAML under CI");
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "{python} has no PyYAML under CI"
+        );
         eprintln!("SKIPPED the Kubernetes manifest test: {python} has no PyYAML");
         return;
     }
@@ -421,7 +449,11 @@ fn the_kubernetes_indexed_job_commands_shard_resume_and_merge_to_an_unsharded_ru
         assert_eq!(status.success(), i != 1, "pod {i}: {status}");
     }
     let replacement = pod(&eval, &runs, Some(1)).wait_with_output().unwrap();
-    assert!(replacement.status.success(), "{}", output_text(&replacement));
+    assert!(
+        replacement.status.success(),
+        "{}",
+        output_text(&replacement)
+    );
     assert!(
         String::from_utf8_lossy(&replacement.stderr).contains("already finished"),
         "the replacement pod did not resume: {}",
@@ -461,7 +493,10 @@ fn shard_auto_reads_each_schedulers_variables_through_the_binary() {
         command.output().unwrap()
     };
     let trials = |out: &str| -> Vec<usize> {
-        records(&tmp.path().join(out)).iter().map(|r| r.trial).collect()
+        records(&tmp.path().join(out))
+            .iter()
+            .map(|r| r.trial)
+            .collect()
     };
     let slurm = [
         ("SLURM_ARRAY_TASK_ID", "3"),
@@ -478,17 +513,28 @@ fn shard_auto_reads_each_schedulers_variables_through_the_binary() {
     assert!(run(&ranks, &[], "rank").status.success());
     assert_eq!(trials("rank"), vec![1, 3]);
     let run_json = std::fs::read_to_string(tmp.path().join("rank/run.json")).unwrap();
-    assert!(run_json.contains("\"index\": 1") && run_json.contains("\"count\": 2"), "{run_json}");
+    assert!(
+        run_json.contains("\"index\": 1") && run_json.contains("\"count\": 2"),
+        "{run_json}"
+    );
 
     for (vars, extra, want) in [
         (&[][..], &[][..], "none of SLURM_ARRAY_TASK_ID"),
         (&k8s[..], &[][..], "--shard-count N"),
         (&[("RANK", "1")][..], &[][..], "WORLD_SIZE is not"),
-        (&ranks[..], &["--shard-count", "4"][..], "--shard-count 4 disagrees"),
+        (
+            &ranks[..],
+            &["--shard-count", "4"][..],
+            "--shard-count 4 disagrees",
+        ),
     ] {
         let output = run(vars, extra, "refused");
         assert_eq!(output.status.code(), Some(2), "{}", output_text(&output));
-        assert!(output_text(&output).contains(want), "{}", output_text(&output));
+        assert!(
+            output_text(&output).contains(want),
+            "{}",
+            output_text(&output)
+        );
         assert!(!tmp.path().join("refused/run.json").exists());
     }
 }

@@ -113,7 +113,11 @@ fn slurm(env: &dyn Fn(&str) -> Option<String>) -> Result<Resolved, Failure> {
             )))
         }
         _ => match reported {
-            Some(count) => (id, count, format!("SLURM_ARRAY_TASK_ID={id}, COUNT={count}")),
+            Some(count) => (
+                id,
+                count,
+                format!("SLURM_ARRAY_TASK_ID={id}, COUNT={count}"),
+            ),
             None => {
                 return Err(Failure::Input(format!(
                     "--shard auto: SLURM_ARRAY_TASK_ID={id} is set but neither \
@@ -170,7 +174,10 @@ mod tests {
             ("SLURM_ARRAY_TASK_COUNT", "5"),
         ];
         assert_eq!(resolve(&stepped, None).unwrap().shard, shard(3, 5));
-        let count_only = [("SLURM_ARRAY_TASK_ID", "1"), ("SLURM_ARRAY_TASK_COUNT", "4")];
+        let count_only = [
+            ("SLURM_ARRAY_TASK_ID", "1"),
+            ("SLURM_ARRAY_TASK_COUNT", "4"),
+        ];
         assert_eq!(resolve(&count_only, None).unwrap().shard, shard(1, 4));
     }
 
@@ -183,14 +190,20 @@ mod tests {
             ("SLURM_ARRAY_TASK_COUNT", "3"),
         ];
         let e = resolve(&sparse, None).unwrap_err();
-        assert!(e.contains("not a range") && e.contains("--array=0-2"), "{e}");
+        assert!(
+            e.contains("not a range") && e.contains("--array=0-2"),
+            "{e}"
+        );
     }
 
     #[test]
     fn kubernetes_needs_the_count() {
         let k8s = [("JOB_COMPLETION_INDEX", "4")];
         let e = resolve(&k8s, None).unwrap_err();
-        assert!(e.contains("JOB_COMPLETION_INDEX=4") && e.contains("--shard-count"), "{e}");
+        assert!(
+            e.contains("JOB_COMPLETION_INDEX=4") && e.contains("--shard-count"),
+            "{e}"
+        );
         assert_eq!(resolve(&k8s, Some(5)).unwrap().shard, shard(4, 5));
         let e = resolve(&k8s, Some(4)).unwrap_err();
         assert!(e.contains("JOB_COMPLETION_INDEX=4"), "{e}");
@@ -203,7 +216,10 @@ mod tests {
         let e = resolve(&[("RANK", "1")], None).unwrap_err();
         assert!(e.contains("WORLD_SIZE"), "{e}");
         let e = resolve(&ranks, Some(3)).unwrap_err();
-        assert!(e.contains("--shard-count 3") && e.contains("WORLD_SIZE=2"), "{e}");
+        assert!(
+            e.contains("--shard-count 3") && e.contains("WORLD_SIZE=2"),
+            "{e}"
+        );
     }
 
     #[test]
