@@ -83,7 +83,11 @@ thread_local! {
     static LAST_PANIC: std::cell::RefCell<Option<String>> = const { std::cell::RefCell::new(None) };
 }
 
-fn quiet_panics() {
+/// Replaces the panic hook with one that records the message for the report; returns the hook it
+/// replaced, which [`run`] puts back.
+#[allow(clippy::type_complexity)]
+fn quiet_panics() -> Box<dyn Fn(&std::panic::PanicHookInfo<'_>) + Sync + Send + 'static> {
+    let previous = std::panic::take_hook();
     std::panic::set_hook(Box::new(|info| {
         let message = match info.payload().downcast_ref::<&str>() {
             Some(s) => s.to_string(),
@@ -99,6 +103,7 @@ fn quiet_panics() {
             .unwrap_or_default();
         LAST_PANIC.with(|p| *p.borrow_mut() = Some(format!("{message}{at}")));
     }));
+    previous
 }
 
 /// Ends the process when a case runs past the hang limit (a hang cannot be unwound).
@@ -144,7 +149,7 @@ pub fn run(
     mut progress: impl FnMut(&Report),
 ) -> Report {
     let _one = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    quiet_panics();
+    let previous_hook = quiet_panics();
     let name: &'static str = target.name;
     let mut report = Report {
         target: name.to_string(),
@@ -223,7 +228,7 @@ pub fn run(
     }
     started.store(u64::MAX, Relaxed);
     report.seconds = began.elapsed().as_secs_f64();
-    let _ = std::panic::take_hook();
+    std::panic::set_hook(previous_hook);
     report
 }
 
