@@ -122,7 +122,7 @@ pub struct RunArgs {
     /// Run only slice i of N of all episodes (i in 0..N), for job arrays; `harness merge` joins them.
     /// `auto` takes i and N from the scheduler: Slurm's SLURM_ARRAY_TASK_ID with the array's
     /// SLURM_ARRAY_TASK_MIN/MAX/STEP or COUNT, a Kubernetes Indexed Job's JOB_COMPLETION_INDEX
-    /// (with --shard-count), or RANK and WORLD_SIZE (torchrun, Ray).
+    /// (with --shard-count), or RANK and WORLD_SIZE (torchrun; the Ray example sets them).
     #[arg(long, value_name = "i/N|auto")]
     pub shard: Option<String>,
     /// The number of shards for `--shard auto` where the scheduler does not export it (a

@@ -1,5 +1,5 @@
 //! `--shard auto`: the shard index and count from the environment a scheduler gives each task of a
-//! job array (Slurm, a Kubernetes Indexed Job, torchrun or Ray's `RANK`/`WORLD_SIZE`).
+//! job array (Slurm, a Kubernetes Indexed Job, or `RANK`/`WORLD_SIZE` as torchrun sets them).
 
 use super::config::Shard;
 use crate::failure::Failure;
@@ -37,8 +37,8 @@ pub fn resolve_auto(
         let index = number("RANK", &rank)?;
         let Some(size) = env("WORLD_SIZE") else {
             return Err(Failure::Input(format!(
-                "--shard auto: RANK={index} is set but WORLD_SIZE is not: set both (torchrun and \
-                 Ray set them together) or give --shard {index}/N"
+                "--shard auto: RANK={index} is set but WORLD_SIZE is not: set both (torchrun sets both, \
+                 as does examples/ray/ray_eval.py) or give --shard {index}/N"
             )));
         };
         let size = number("WORLD_SIZE", &size)?;
