@@ -104,6 +104,13 @@ fn kill_shard_partway(run_dir: &Path, index: usize, deadline: Duration) -> usize
     }
 }
 
+/// A line on the terminal past the test harness's output capture, so that CI's log shows the
+/// schedulers' times and the skips.
+fn say(line: String) {
+    use std::io::Write;
+    let _ = writeln!(std::io::stderr(), "{line}");
+}
+
 fn output_text(output: &Output) -> String {
     format!(
         "{}{}",
@@ -223,7 +230,7 @@ fn slurm_available() -> bool {
         std::env::var_os("CI").is_none(),
         "the Slurm test needs slurm-wlm and munge (.ci/run installs them) and root"
     );
-    eprintln!("SKIPPED the Slurm test: it needs slurm-wlm, munge and root");
+    say("SKIPPED the Slurm test: it needs slurm-wlm, munge and root".to_string());
     false
 }
 
@@ -289,11 +296,11 @@ fn a_slurm_job_array_and_its_merge_equal_an_unsharded_run_after_a_shard_is_kille
     let log = std::fs::read_to_string(run_dir.join(format!("harness-eval-{again}_1.out")))
         .expect("shard 1's second log");
     assert!(log.contains("resuming"), "{log}");
-    eprintln!(
+    say(format!(
         "Slurm: array {array} (shard 1 killed after {rows} episodes), merge {merge} cancelled, \
          array {again} and merge {merge_again}: {:.1} s",
         began.elapsed().as_secs_f64()
-    );
+    ));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -313,7 +320,9 @@ fn the_ray_driver_retries_a_killed_shard_and_merges_to_an_unsharded_run() {
             std::env::var_os("CI").is_none(),
             "{python} has no `ray` package under CI (.ci/run installs it)"
         );
-        eprintln!("SKIPPED the Ray driver test: {python} has no `ray` package");
+        say(format!(
+            "SKIPPED the Ray driver test: {python} has no `ray` package"
+        ));
         return;
     }
     let tmp = tempfile::tempdir().unwrap();
@@ -356,10 +365,10 @@ fn the_ray_driver_retries_a_killed_shard_and_merges_to_an_unsharded_run() {
         "{text}"
     );
     check_merged(&run_dir, &want);
-    eprintln!(
+    say(format!(
         "Ray: shard 1 killed after {rows} episodes, retried and merged in {:.1} s",
         began.elapsed().as_secs_f64()
-    );
+    ));
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -420,7 +429,9 @@ fn the_kubernetes_indexed_job_commands_shard_resume_and_merge_to_an_unsharded_ru
             std::env::var_os("CI").is_none(),
             "{python} has no PyYAML under CI"
         );
-        eprintln!("SKIPPED the Kubernetes manifest test: {python} has no PyYAML");
+        say(format!(
+            "SKIPPED the Kubernetes manifest test: {python} has no PyYAML"
+        ));
         return;
     }
     let examples = repo().join("examples/kubernetes");
@@ -462,7 +473,9 @@ fn the_kubernetes_indexed_job_commands_shard_resume_and_merge_to_an_unsharded_ru
     let merged = pod(&merge, &runs, None).wait_with_output().unwrap();
     assert!(merged.status.success(), "{}", output_text(&merged));
     check_merged(&run_dir, &want);
-    eprintln!("Kubernetes commands: pod 1 killed after {rows} episodes, replaced, merged");
+    say(format!(
+        "Kubernetes commands: pod 1 killed after {rows} episodes, replaced, merged"
+    ));
 }
 
 #[test]
