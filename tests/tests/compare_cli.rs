@@ -160,10 +160,14 @@ fn nightly_reruns_a_baseline_and_writes_the_comparison_and_bmf() {
     assert_eq!(file["episodes"].as_array().unwrap().len(), 5);
 
     let night = tmp.path().join("night");
+    // Outcomes only: the speed check's verdict is tested on fixed figures above, and two
+    // 5-episode runs on a shared CI machine can differ in speed by more than 20%.
     let output = harness(&[
         "nightly",
         "--suite",
         "close_box",
+        "--fps-tolerance",
+        "10",
         "--baseline",
         b,
         "--out",
