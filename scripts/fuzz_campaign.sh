@@ -6,9 +6,11 @@
 #   scripts/fuzz_campaign.sh                       # all targets, 1,000,000 cases each
 #   CASES=100000 TARGETS=urdf,mesh_stl scripts/fuzz_campaign.sh
 #   JOBS=2 scripts/fuzz_campaign.sh                # targets two at a time (one process each)
+#   FIRST=400000 CASES=600000 TARGETS=merge scripts/fuzz_campaign.sh   # go on where one stopped
 set -euo pipefail
 cd "$(dirname "$0")/.."
 CASES="${CASES:-1000000}"
+FIRST="${FIRST:-0}"
 SEED="${SEED:-1}"
 JOBS="${JOBS:-1}"
 REPORT="${REPORT:-fuzz-campaign.md}"
@@ -21,6 +23,6 @@ echo "| target | reads | cases | accepted / rejected | result | slowest case | p
 echo "|---|---|---|---|---|---|---|---|" >> "$REPORT"
 status=0
 echo "$targets" | tr ',' '\n' | xargs -P "$JOBS" -I{} \
-  "$bin" --target {} --cases "$CASES" --seed "$SEED" --report "$REPORT" || status=$?
+  "$bin" --target {} --cases "$CASES" --first-case "$FIRST" --seed "$SEED" --report "$REPORT" || status=$?
 echo "results in $REPORT"
 exit "$status"

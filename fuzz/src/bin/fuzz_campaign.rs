@@ -19,6 +19,10 @@ struct Args {
     /// Cases per target.
     #[arg(long, default_value_t = 1_000_000)]
     cases: u64,
+    /// The first case to run: a campaign cut short goes on from where it stopped (cases
+    /// FIRST..FIRST+CASES; a case is the same input whichever run draws it).
+    #[arg(long, default_value_t = 0)]
+    first_case: u64,
     /// The campaign's seed (case K of seed S is always the same input).
     #[arg(long, default_value_t = 1)]
     seed: u64,
@@ -36,12 +40,17 @@ struct Args {
     list: bool,
 }
 
-fn row(report: &Report, reads: &str) -> String {
+fn row(report: &Report, reads: &str, first_case: u64) -> String {
+    let cases = if first_case == 0 {
+        report.cases.to_string()
+    } else {
+        format!("{} (cases {}..{})", report.cases, first_case, first_case + report.cases)
+    };
     format!(
         "| `{}` | {} | {} | {} / {} | {} | {:.1} ms | {:.1} MiB | {:.0} s |",
         report.target,
         reads,
-        report.cases,
+        cases,
         report.accepted,
         report.rejected,
         if report.findings.is_empty() {
@@ -91,7 +100,7 @@ fn main() -> std::process::ExitCode {
         let report = run(
             &mut target,
             args.seed,
-            0,
+            args.first_case,
             args.cases,
             Limits::default(),
             |r| {
@@ -126,7 +135,7 @@ fn main() -> std::process::ExitCode {
                 .append(true)
                 .open(path)
                 .expect("the report file opens");
-            let _ = writeln!(file, "{}", row(&report, target.reads));
+            let _ = writeln!(file, "{}", row(&report, target.reads, args.first_case));
         }
     }
     if problems > 0 {
