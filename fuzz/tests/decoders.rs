@@ -36,3 +36,28 @@ fn every_decoder_survives_mutated_and_random_input() {
     }
     assert!(failed.is_empty(), "problems in {failed:?} (above)");
 }
+
+/// Cases the long campaign found (target, campaign seed, case), replayed alone: each was a
+/// problem once and must stay fixed.
+#[test]
+fn campaign_findings_stay_fixed() {
+    const FOUND: &[(&str, u64, u64)] = &[
+        // parquet 60 panicked: "column start and length should not be negative".
+        ("lerobot_data", 1, 505),
+        // parquet 60 panicked: "Decoder for dict should have been set".
+        ("lerobot_data", 1, 883),
+    ];
+    let mut all = targets::all();
+    for &(name, seed, case) in FOUND {
+        let target = all
+            .iter_mut()
+            .find(|t| *t.name == name)
+            .expect("the target exists");
+        let report = run(target, seed, case, 1, Limits::default(), |_| {});
+        assert!(
+            report.findings.is_empty(),
+            "{name} seed {seed} case {case}: {:?}",
+            report.findings.iter().map(|f| &f.problem).collect::<Vec<_>>()
+        );
+    }
+}

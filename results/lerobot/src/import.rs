@@ -289,12 +289,34 @@ pub(crate) fn data_files(dir: &Path) -> Result<Vec<PathBuf>, Error> {
 
 pub(crate) fn batches(path: &Path) -> Result<Vec<RecordBatch>, Error> {
     let file = File::open(path).map_err(|e| input_error(path, e))?;
-    let reader = ParquetRecordBatchReaderBuilder::try_new(file)
-        .and_then(|b| b.build())
-        .map_err(|e| input_error(path, e))?;
-    reader
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| input_error(path, e))
+    // parquet 60 panics on some corrupt files instead of returning an error (a negative column
+    // offset in the footer, a dictionary page missing before its data; both found by the
+    // fuzz campaign), so a damaged dataset would end `harness train` with a backtrace.
+    let read = std::panic::catch_unwind(move || {
+        ParquetRecordBatchReaderBuilder::try_new(file)
+            .and_then(|b| b.build())
+            .map_err(|e| e.to_string())?
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| e.to_string())
+    });
+    match read {
+        Ok(batches) => batches.map_err(|e| input_error(path, e)),
+        Err(panic) => Err(input_error(
+            path,
+            format!(
+                "not a readable parquet file (the parquet reader failed: {})",
+                panic_message(panic.as_ref())
+            ),
+        )),
+    }
+}
+
+fn panic_message(payload: &(dyn std::any::Any + Send)) -> &str {
+    payload
+        .downcast_ref::<&str>()
+        .copied()
+        .or_else(|| payload.downcast_ref::<String>().map(String::as_str))
+        .unwrap_or("no message")
 }
 
 pub(crate) fn ints(array: &ArrayRef) -> Result<Vec<i64>, String> {
