@@ -46,6 +46,8 @@ fn campaign_findings_stay_fixed() {
         ("lerobot_data", 1, 505),
         // parquet 60 panicked: "Decoder for dict should have been set".
         ("lerobot_data", 1, 883),
+        // A manifest with an empty episode list: "--data: no episodes" named no folder.
+        ("demo_manifest", 1, 207514),
     ];
     let mut all = targets::all();
     for &(name, seed, case) in FOUND {

@@ -173,14 +173,22 @@ pub(crate) fn load_data(
             }
         }
     }
-    let mode = mode.ok_or_else(|| TrainError::Input("--data: no episodes".into()))?;
+    let named = || {
+        dirs.iter()
+            .map(|d| d.display().to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let mode = mode.ok_or_else(|| {
+        TrainError::Input(format!(
+            "--data {}: manifest.json lists no episodes",
+            named()
+        ))
+    })?;
     if episodes.is_empty() {
         return Err(TrainError::Input(format!(
             "--data {}: no episode has a step",
-            dirs.iter()
-                .map(|d| d.display().to_string())
-                .collect::<Vec<_>>()
-                .join(", ")
+            named()
         )));
     }
     Ok((episodes, mode, image_size))
