@@ -59,7 +59,11 @@ fn campaign_findings_stay_fixed() {
         assert!(
             report.findings.is_empty(),
             "{name} seed {seed} case {case}: {:?}",
-            report.findings.iter().map(|f| &f.problem).collect::<Vec<_>>()
+            report
+                .findings
+                .iter()
+                .map(|f| &f.problem)
+                .collect::<Vec<_>>()
         );
     }
 }

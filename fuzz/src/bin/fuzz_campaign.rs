@@ -44,7 +44,12 @@ fn row(report: &Report, reads: &str, first_case: u64) -> String {
     let cases = if first_case == 0 {
         report.cases.to_string()
     } else {
-        format!("{} (cases {}..{})", report.cases, first_case, first_case + report.cases)
+        format!(
+            "{} (cases {}..{})",
+            report.cases,
+            first_case,
+            first_case + report.cases
+        )
     };
     format!(
         "| `{}` | {} | {} | {} / {} | {} | {:.1} ms | {:.1} MiB | {:.0} s |",
