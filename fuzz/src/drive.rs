@@ -107,35 +107,64 @@ fn quiet_panics() -> Box<dyn Fn(&std::panic::PanicHookInfo<'_>) + Sync + Send + 
 }
 
 /// Ends the process when a case runs past the hang limit (a hang cannot be unwound).
-fn watchdog(
-    name: &'static str,
-    hang: Duration,
-    epoch: Instant,
-) -> (Arc<AtomicU64>, Arc<AtomicU64>) {
-    // Milliseconds since `epoch` (plus one) at which the running case began (0: none; MAX: the
+fn watchdog(name: &'static str, hang: Duration) -> (Arc<AtomicU64>, Arc<AtomicU64>) {
+    // Milliseconds since the run's epoch (plus one) at which the running case began (0: none; MAX: the
     // run is over), and its number.
     let started = Arc::new(AtomicU64::new(0));
     let case = Arc::new(AtomicU64::new(0));
     let (s, c) = (started.clone(), case.clone());
-    std::thread::spawn(move || loop {
-        std::thread::sleep(Duration::from_millis(200));
-        let began = s.load(Relaxed);
-        if began == u64::MAX {
-            return;
-        }
-        let now = epoch.elapsed().as_millis() as u64 + 1;
-        if began != 0 && now - began > hang.as_millis() as u64 {
-            eprintln!(
-                "fuzz: target {name} case {} has run for over {} s: a hang (replay it with \
-                 fuzz-campaign --target {name} --case {})",
-                c.load(Relaxed),
-                hang.as_secs(),
-                c.load(Relaxed)
-            );
-            std::process::exit(3);
+    std::thread::spawn(move || {
+        let mut clock = HangClock::default();
+        let mut last = Instant::now();
+        loop {
+            std::thread::sleep(TICK);
+            let tick = last.elapsed();
+            last = Instant::now();
+            let began = s.load(Relaxed);
+            if began == u64::MAX {
+                return;
+            }
+            if clock.tick(began, tick) > hang {
+                eprintln!(
+                    "fuzz: target {name} case {} has run for over {} s: a hang (replay it with \
+                     fuzz-campaign --target {name} --case {})",
+                    c.load(Relaxed),
+                    hang.as_secs(),
+                    c.load(Relaxed)
+                );
+                std::process::exit(3);
+            }
         }
     });
     (started, case)
+}
+
+/// How often the watchdog looks, and the most one look may add to a case's time.
+const TICK: Duration = Duration::from_millis(200);
+const MAX_TICK: Duration = Duration::from_secs(1);
+
+/// The time the running case has had, counted in the watchdog's ticks with each tick capped: a
+/// stopped process (SIGSTOP, Ctrl-Z, a suspended machine) stops the watchdog too, and the wall
+/// time that passed meanwhile is no case's, so a campaign resumed with SIGCONT reports no hang.
+#[derive(Debug, Default)]
+struct HangClock {
+    /// The start stamp of the case being timed (0: none).
+    watched: u64,
+    ran: Duration,
+}
+
+impl HangClock {
+    /// One look: `began` is the running case's start stamp, `tick` the wall time since the last
+    /// look. Returns how long the case has run.
+    fn tick(&mut self, began: u64, tick: Duration) -> Duration {
+        if began == 0 || began != self.watched {
+            self.watched = began;
+            self.ran = Duration::ZERO;
+        } else {
+            self.ran += tick.min(MAX_TICK);
+        }
+        self.ran
+    }
 }
 
 /// Runs cases `first..first + count` of `target` in campaign `seed`. Seeds are decoded first:
@@ -174,7 +203,7 @@ pub fn run(
         });
     }
     let epoch = Instant::now();
-    let (started, running) = watchdog(name, limits.hang, epoch);
+    let (started, running) = watchdog(name, limits.hang);
     let began = Instant::now();
     for case in first..first + count {
         let input = mutate::input(&target.seeds, seed, case);
@@ -248,5 +277,40 @@ impl Report {
             self.slowest.as_secs_f64() * 1e3,
             self.peak_bytes as f64 / (1 << 20) as f64
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_case_that_keeps_running_is_a_hang_after_the_limit() {
+        let mut clock = HangClock::default();
+        let mut ran = Duration::ZERO;
+        for _ in 0..=100 {
+            ran = clock.tick(7, TICK);
+        }
+        assert_eq!(ran, TICK * 100);
+        assert!(ran > Duration::from_secs(19));
+    }
+
+    #[test]
+    fn a_stopped_process_adds_one_capped_tick_not_the_time_it_was_stopped() {
+        let mut clock = HangClock::default();
+        clock.tick(7, TICK);
+        assert_eq!(clock.tick(7, Duration::from_secs(1800)), MAX_TICK);
+        assert_eq!(clock.tick(7, TICK), MAX_TICK + TICK);
+    }
+
+    #[test]
+    fn each_new_case_starts_from_zero() {
+        let mut clock = HangClock::default();
+        clock.tick(7, TICK);
+        clock.tick(7, Duration::from_secs(15));
+        assert_eq!(clock.tick(9, TICK), Duration::ZERO);
+        assert_eq!(clock.tick(0, TICK), Duration::ZERO);
+        assert_eq!(clock.tick(9, TICK), Duration::ZERO);
+        assert_eq!(clock.tick(9, TICK), TICK);
     }
 }

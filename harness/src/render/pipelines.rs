@@ -29,12 +29,21 @@ pub struct Pipelines {
 }
 
 impl Pipelines {
-    pub fn new(device: &wgpu::Device, msaa_samples: u32, shadows: bool) -> Pipelines {
+    pub fn new(
+        device: &wgpu::Device,
+        msaa_samples: u32,
+        shadows: bool,
+        materials: bool,
+    ) -> Pipelines {
         let [camera_layout, bodies_layout, shadow_layout] = bind_group_layouts(device);
         let (rgb, aux, shadow) = render_pipelines(
             device,
             &[&camera_layout, &bodies_layout, &shadow_layout],
             msaa_samples,
+            &[
+                ("MATERIALS", f64::from(u8::from(materials))),
+                ("SHADOWS", f64::from(u8::from(shadows))),
+            ],
         );
         let camera_buffer = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("cameras"),
@@ -133,12 +142,14 @@ fn bind_group_layouts(device: &wgpu::Device) -> [wgpu::BindGroupLayout; 3] {
     [camera_layout, bodies_layout, shadow_layout]
 }
 
-/// The three render pipelines over one shader: RGB (multisampled as asked), depth with
-/// segmentation, and the shadow map (depth only, slope-biased).
+/// The three render pipelines over one shader: RGB (multisampled as asked, its look fixed by the
+/// shader's override `constants`), depth with segmentation, and the shadow map (depth only,
+/// slope-biased).
 fn render_pipelines(
     device: &wgpu::Device,
     layouts: &[&wgpu::BindGroupLayout; 3],
     msaa_samples: u32,
+    constants: &[(&str, f64)],
 ) -> (
     wgpu::RenderPipeline,
     wgpu::RenderPipeline,
@@ -200,7 +211,10 @@ fn render_pipelines(
             fragment: fragment.map(|(entry, targets)| wgpu::FragmentState {
                 module: &shader,
                 entry_point: Some(entry),
-                compilation_options: Default::default(),
+                compilation_options: wgpu::PipelineCompilationOptions {
+                    constants,
+                    ..Default::default()
+                },
                 targets,
             }),
             multiview_mask: None,

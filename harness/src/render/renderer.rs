@@ -89,7 +89,12 @@ impl Renderer {
     }
 
     pub fn with_options(gpu: Gpu, options: RenderOptions) -> Renderer {
-        let pipelines = Pipelines::new(&gpu.device, msaa_samples(options), options.shadows);
+        let pipelines = Pipelines::new(
+            &gpu.device,
+            msaa_samples(options),
+            options.shadows,
+            options.appearance.materials(),
+        );
         Renderer {
             gpu,
             options,
@@ -326,12 +331,12 @@ impl Renderer {
             let read = |k: usize| read_back(t, k);
             let word = |b: &[u8]| [b[0], b[1], b[2], b[3]];
             let rgb = if outputs.rgb {
-                Some(
-                    read(0)?
-                        .chunks_exact(4)
-                        .flat_map(|p| [p[0], p[1], p[2]])
-                        .collect(),
-                )
+                let rgba = read(0)?;
+                let mut rgb = Vec::with_capacity(rgba.len() / 4 * 3);
+                for pixel in rgba.chunks_exact(4) {
+                    rgb.extend_from_slice(&pixel[..3]);
+                }
+                Some(rgb)
             } else {
                 None
             };
@@ -485,16 +490,11 @@ impl Renderer {
         let eye = view.try_inverse().map_or(Vector3::zeros(), |m| {
             m.fixed_view::<3, 1>(0, 3).into_owned()
         });
-        let materials = if self.options.appearance.materials() {
-            1.0
-        } else {
-            0.0
-        };
         for v in [
             eye.x as f32,
             eye.y as f32,
             eye.z as f32,
-            materials,
+            0.0,
             self.light.color[0],
             self.light.color[1],
             self.light.color[2],

@@ -12,13 +12,18 @@ struct Camera {
     light: vec4<f32>,
     // x: shadow strength (0 = no shadows), y: depth bias.
     shadow: vec4<f32>,
-    // xyz: the camera's position (world), w: 1 with materials, 0 for the legacy flat look.
+    // xyz: the camera's position (world), w: unused (the look is the pipeline's `MATERIALS`).
     eye: vec4<f32>,
     // rgb: the light's colour (materials only), w: its intensity.
     light_color: vec4<f32>,
 };
 
 const MAX_BODIES: u32 = 192u;
+
+// What the RGB pipeline draws, fixed when it is built: a software rasteriser runs both sides of a
+// branch under a mask, so a look that is off must be compiled out rather than skipped at run time.
+override MATERIALS: bool = true;
+override SHADOWS: bool = true;
 
 @group(0) @binding(0) var<uniform> camera: Camera;
 @group(1) @binding(0) var<uniform> bodies: array<mat4x4<f32>, MAX_BODIES>;
@@ -104,34 +109,43 @@ fn noise3(p: vec3<f32>) -> f32 {
     return mix(mix(x00, x10, u.y), mix(x01, x11, u.y), u.z);
 }
 
-// What the material's pattern does to the base colour at body-frame position `p`.
+// What the material's pattern does to the base colour at body-frame position `p`. One lattice hash
+// and one noise lookup serve every material, their inputs chosen per material: a software
+// rasteriser evaluates every branch of a switch for every pixel, so a noise call per material would
+// cost them all everywhere.
 fn pattern(material: u32, p: vec3<f32>) -> vec3<f32> {
-    switch material {
-        case WOOD: {
-            // Planks 15 cm wide along x, each with its own tint; grain lines bent by noise.
-            let plank = floor(p.y / 0.15);
-            let tint = 0.9 + 0.2 * hash3(vec3<i32>(i32(plank), 7, 3));
-            let bend = noise3(p * vec3<f32>(1.5, 9.0, 9.0));
-            let rings = fract((p.y + p.z) * 9.0 + bend * 2.0);
-            let grain = 0.86 + 0.2 * smoothstep(0.15, 0.5, rings) * (1.0 - smoothstep(0.5, 0.85, rings));
-            let seam = select(1.0, 0.72, fract(p.y / 0.15) < 0.03);
-            return vec3<f32>(tint * grain * seam);
-        }
-        case TILES: {
-            let tile = floor(p.xy / 0.5);
-            let tint = 0.88 + 0.18 * hash3(vec3<i32>(i32(tile.x), i32(tile.y), 11));
-            let edge = fract(p.xy / 0.5);
-            let grout = select(1.0, 0.6, any(edge < vec2<f32>(0.02)));
-            let speckle = 0.94 + 0.12 * noise3(p * 24.0);
-            return vec3<f32>(tint * grout * speckle);
-        }
-        case MATTE: {
-            return vec3<f32>(0.95 + 0.08 * noise3(p * 10.0));
-        }
-        default: {
-            return vec3<f32>(1.0);
-        }
+    let wood = material == WOOD;
+    let tiles = material == TILES;
+    // Wood: planks 15 cm wide along x, each with its own tint; tiles: 50 cm squares.
+    let plank = floor(p.y / 0.15);
+    let tile = floor(p.xy / 0.5);
+    let cell = select(
+        vec3<i32>(i32(plank), 7, 3),
+        vec3<i32>(i32(tile.x), i32(tile.y), 11),
+        tiles
+    );
+    let tint_hash = hash3(cell);
+    // Wood: grain lines bent by noise; tiles: speckle; matte: a faint mottle.
+    let scale = select(select(vec3<f32>(10.0), vec3<f32>(24.0), tiles), vec3<f32>(1.5, 9.0, 9.0), wood);
+    let n = noise3(p * scale);
+    if wood {
+        let tint = 0.9 + 0.2 * tint_hash;
+        let rings = fract((p.y + p.z) * 9.0 + n * 2.0);
+        let grain = 0.86 + 0.2 * smoothstep(0.15, 0.5, rings) * (1.0 - smoothstep(0.5, 0.85, rings));
+        let seam = select(1.0, 0.72, fract(p.y / 0.15) < 0.03);
+        return vec3<f32>(tint * grain * seam);
     }
+    if tiles {
+        let tint = 0.88 + 0.18 * tint_hash;
+        let edge = fract(p.xy / 0.5);
+        let grout = select(1.0, 0.6, any(edge < vec2<f32>(0.02)));
+        let speckle = 0.94 + 0.12 * n;
+        return vec3<f32>(tint * grout * speckle);
+    }
+    if material == MATTE {
+        return vec3<f32>(0.95 + 0.08 * n);
+    }
+    return vec3<f32>(1.0);
 }
 
 // Blinn-Phong highlight strength and exponent per material.
@@ -149,10 +163,13 @@ fn specular(material: u32) -> vec2<f32> {
 @fragment
 fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
-    let lambert = max(dot(n, -camera.light.xyz), 0.0);
-    let shadow = 1.0 - camera.shadow.x * (1.0 - lit_fraction(in.light_clip));
+    var shadow = 1.0;
+    if SHADOWS {
+        shadow = 1.0 - camera.shadow.x * (1.0 - lit_fraction(in.light_clip));
+    }
     let ambient = camera.light.w;
-    if camera.eye.w < 0.5 {
+    if !MATERIALS {
+        let lambert = max(dot(n, -camera.light.xyz), 0.0);
         // Times an intensity of exactly 1 by default: the legacy image is bit for bit the old one.
         let legacy = in.color.rgb * (ambient + (1.0 - ambient) * lambert * shadow);
         return vec4<f32>(legacy * camera.light_color.w, 1.0);
