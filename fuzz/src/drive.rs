@@ -113,6 +113,8 @@ fn watchdog(name: &'static str, hang: Duration) -> (Arc<AtomicU64>, Arc<AtomicU6
     let started = Arc::new(AtomicU64::new(0));
     let case = Arc::new(AtomicU64::new(0));
     let (s, c) = (started.clone(), case.clone());
+    // Read on the thread that runs the cases: the watchdog measures that thread's CPU time.
+    let cpu = CpuClock::of_this_thread();
     std::thread::spawn(move || {
         let mut clock = HangClock::default();
         let mut last = Instant::now();
@@ -124,12 +126,13 @@ fn watchdog(name: &'static str, hang: Duration) -> (Arc<AtomicU64>, Arc<AtomicU6
             if began == u64::MAX {
                 return;
             }
-            if clock.tick(began, tick) > hang {
+            let now_cpu = cpu.as_ref().and_then(CpuClock::read);
+            let ran = clock.tick(began, tick, now_cpu);
+            if let Some(why) = ran.hang(hang) {
                 eprintln!(
-                    "fuzz: target {name} case {} has run for over {} s: a hang (replay it with \
+                    "fuzz: target {name} case {} has {why}: a hang (replay it with \
                      fuzz-campaign --target {name} --case {})",
                     c.load(Relaxed),
-                    hang.as_secs(),
                     c.load(Relaxed)
                 );
                 std::process::exit(3);
@@ -139,31 +142,116 @@ fn watchdog(name: &'static str, hang: Duration) -> (Arc<AtomicU64>, Arc<AtomicU6
     (started, case)
 }
 
-/// How often the watchdog looks, and the most one look may add to a case's time.
+/// How often the watchdog looks, and the most one look may add to a case's wall time.
 const TICK: Duration = Duration::from_millis(200);
 const MAX_TICK: Duration = Duration::from_secs(1);
 
-/// The time the running case has had, counted in the watchdog's ticks with each tick capped: a
-/// stopped process (SIGSTOP, Ctrl-Z, a suspended machine) stops the watchdog too, and the wall
-/// time that passed meanwhile is no case's, so a campaign resumed with SIGCONT reports no hang.
+/// The CPU-time clock of one thread (Linux; elsewhere the watchdog counts wall time only).
+struct CpuClock(#[cfg_attr(not(target_os = "linux"), allow(dead_code))] i32);
+
+impl CpuClock {
+    #[cfg(target_os = "linux")]
+    fn of_this_thread() -> Option<CpuClock> {
+        let mut id: libc::clockid_t = 0;
+        // SAFETY: pthread_self is always a valid thread, and `id` is a valid out-pointer.
+        let rc = unsafe { libc::pthread_getcpuclockid(libc::pthread_self(), &mut id) };
+        (rc == 0).then_some(CpuClock(id))
+    }
+
+    #[cfg(not(target_os = "linux"))]
+    fn of_this_thread() -> Option<CpuClock> {
+        None
+    }
+
+    #[cfg(target_os = "linux")]
+    fn read(&self) -> Option<Duration> {
+        let mut t = libc::timespec {
+            tv_sec: 0,
+            tv_nsec: 0,
+        };
+        // SAFETY: `t` is a valid out-pointer; a clock of a thread that has exited gives an error.
+        let rc = unsafe { libc::clock_gettime(self.0, &mut t) };
+        (rc == 0).then(|| Duration::new(t.tv_sec as u64, t.tv_nsec as u32))
+    }
+
+    #[cfg(not(target_os = "linux"))]
+    fn read(&self) -> Option<Duration> {
+        None
+    }
+}
+
+/// What the running case has had so far. Wall times are counted in the watchdog's ticks with
+/// each tick capped: a stopped process (SIGSTOP, Ctrl-Z, a suspended machine) stops the watchdog
+/// too, and the wall time that passed meanwhile is no case's, so a campaign resumed with SIGCONT
+/// reports no hang.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Ran {
+    wall: Duration,
+    /// CPU time of the thread that runs the cases (None where it cannot be read). A process
+    /// starved of CPU by other load runs its case slowly but gets no more CPU time per case, so
+    /// it reports no hang however long the case takes on the wall clock.
+    cpu: Option<Duration>,
+    /// Wall time since that thread last used any CPU: a case blocked on a lock or a socket.
+    stalled: Duration,
+}
+
+impl Ran {
+    /// Why this is a hang under `limit`, or None.
+    fn hang(&self, limit: Duration) -> Option<String> {
+        let secs = limit.as_secs_f64();
+        match self.cpu {
+            Some(cpu) if cpu > limit => Some(format!("used over {secs:.1} s of CPU time")),
+            Some(_) if self.stalled > limit => {
+                Some(format!("used no CPU for over {secs:.1} s (blocked)"))
+            }
+            None if self.wall > limit => Some(format!("run for over {secs:.1} s")),
+            _ => None,
+        }
+    }
+}
+
+/// The running case's time, reset when a new case begins.
 #[derive(Debug, Default)]
 struct HangClock {
     /// The start stamp of the case being timed (0: none).
     watched: u64,
-    ran: Duration,
+    wall: Duration,
+    stalled: Duration,
+    /// The thread's CPU time at the first look at this case, and at the last look.
+    cpu_at_first_look: Option<Duration>,
+    cpu_at_last_look: Option<Duration>,
 }
 
 impl HangClock {
     /// One look: `began` is the running case's start stamp, `tick` the wall time since the last
-    /// look. Returns how long the case has run.
-    fn tick(&mut self, began: u64, tick: Duration) -> Duration {
+    /// look, `cpu` the case thread's CPU time now.
+    fn tick(&mut self, began: u64, tick: Duration, cpu: Option<Duration>) -> Ran {
+        let tick = tick.min(MAX_TICK);
         if began == 0 || began != self.watched {
             self.watched = began;
-            self.ran = Duration::ZERO;
+            self.wall = Duration::ZERO;
+            self.stalled = Duration::ZERO;
+            self.cpu_at_first_look = cpu;
         } else {
-            self.ran += tick.min(MAX_TICK);
+            self.wall += tick;
+            let progressed = match (cpu, self.cpu_at_last_look) {
+                (Some(now), Some(last)) => now > last,
+                _ => true,
+            };
+            self.stalled = if progressed {
+                Duration::ZERO
+            } else {
+                self.stalled + tick
+            };
         }
-        self.ran
+        self.cpu_at_last_look = cpu;
+        Ran {
+            wall: self.wall,
+            cpu: cpu
+                .zip(self.cpu_at_first_look)
+                .map(|(now, first)| now.saturating_sub(first)),
+            stalled: self.stalled,
+        }
     }
 }
 
@@ -284,33 +372,102 @@ impl Report {
 mod tests {
     use super::*;
 
+    const LIMIT: Duration = Duration::from_secs(20);
+
     #[test]
-    fn a_case_that_keeps_running_is_a_hang_after_the_limit() {
+    fn a_case_that_keeps_computing_is_a_hang_after_the_limit_of_cpu_time() {
         let mut clock = HangClock::default();
-        let mut ran = Duration::ZERO;
-        for _ in 0..=100 {
-            ran = clock.tick(7, TICK);
+        let mut ran = clock.tick(7, TICK, Some(Duration::from_secs(3)));
+        for i in 1..=101 {
+            ran = clock.tick(7, TICK, Some(Duration::from_secs(3) + TICK * i));
         }
-        assert_eq!(ran, TICK * 100);
-        assert!(ran > Duration::from_secs(19));
+        assert_eq!(ran.cpu, Some(TICK * 101));
+        assert!(ran.hang(LIMIT).unwrap().contains("CPU time"));
+        let ran = clock.tick(7, TICK, Some(Duration::from_secs(3) + TICK * 99));
+        assert_eq!(ran.hang(LIMIT), None);
+    }
+
+    #[test]
+    fn a_starved_process_is_no_hang_while_its_case_gets_little_cpu() {
+        let mut clock = HangClock::default();
+        clock.tick(7, TICK, Some(Duration::ZERO));
+        // 100 s of wall time at 5% of a core: 5 s of CPU time.
+        let mut ran = clock.tick(7, TICK, Some(Duration::ZERO));
+        for i in 1..=500 {
+            ran = clock.tick(7, TICK, Some(TICK * i / 20));
+        }
+        assert_eq!(ran.wall, TICK * 501);
+        assert_eq!(ran.hang(LIMIT), None);
+    }
+
+    #[test]
+    fn a_blocked_case_is_a_hang_once_it_has_used_no_cpu_for_the_limit() {
+        let mut clock = HangClock::default();
+        let mut ran = clock.tick(7, TICK, Some(Duration::ZERO));
+        for i in 1..=50 {
+            ran = clock.tick(7, TICK, Some(TICK * i / 20));
+        }
+        let cpu = ran.cpu.unwrap();
+        for _ in 0..100 {
+            ran = clock.tick(7, TICK, Some(cpu));
+        }
+        assert_eq!(ran.stalled, TICK * 100);
+        assert_eq!(ran.hang(LIMIT), None);
+        ran = clock.tick(7, TICK, Some(cpu));
+        assert!(ran.hang(LIMIT).unwrap().contains("blocked"));
+        ran = clock.tick(7, TICK, Some(cpu + Duration::from_micros(1)));
+        assert_eq!(ran.stalled, Duration::ZERO);
+    }
+
+    #[test]
+    fn without_a_cpu_clock_the_wall_time_decides() {
+        let mut clock = HangClock::default();
+        let mut ran = clock.tick(7, TICK, None);
+        for _ in 0..=100 {
+            ran = clock.tick(7, TICK, None);
+        }
+        assert_eq!(ran.cpu, None);
+        assert!(ran.hang(LIMIT).is_some());
     }
 
     #[test]
     fn a_stopped_process_adds_one_capped_tick_not_the_time_it_was_stopped() {
         let mut clock = HangClock::default();
-        clock.tick(7, TICK);
-        assert_eq!(clock.tick(7, Duration::from_secs(1800)), MAX_TICK);
-        assert_eq!(clock.tick(7, TICK), MAX_TICK + TICK);
+        clock.tick(7, TICK, None);
+        assert_eq!(
+            clock.tick(7, Duration::from_secs(1800), None).wall,
+            MAX_TICK
+        );
+        assert_eq!(clock.tick(7, TICK, None).wall, MAX_TICK + TICK);
     }
 
     #[test]
     fn each_new_case_starts_from_zero() {
         let mut clock = HangClock::default();
-        clock.tick(7, TICK);
-        clock.tick(7, Duration::from_secs(15));
-        assert_eq!(clock.tick(9, TICK), Duration::ZERO);
-        assert_eq!(clock.tick(0, TICK), Duration::ZERO);
-        assert_eq!(clock.tick(9, TICK), Duration::ZERO);
-        assert_eq!(clock.tick(9, TICK), TICK);
+        clock.tick(7, TICK, Some(Duration::from_secs(1)));
+        clock.tick(7, Duration::from_secs(15), Some(Duration::from_secs(9)));
+        let ran = clock.tick(9, TICK, Some(Duration::from_secs(10)));
+        assert_eq!((ran.wall, ran.cpu), (Duration::ZERO, Some(Duration::ZERO)));
+        assert_eq!(clock.tick(0, TICK, None).wall, Duration::ZERO);
+        assert_eq!(
+            clock.tick(9, TICK, Some(Duration::from_secs(11))).wall,
+            Duration::ZERO
+        );
+        let ran = clock.tick(9, TICK, Some(Duration::from_secs(12)));
+        assert_eq!((ran.wall, ran.cpu), (TICK, Some(Duration::from_secs(1))));
+    }
+
+    #[test]
+    fn this_threads_cpu_clock_advances_with_work() {
+        let Some(clock) = CpuClock::of_this_thread() else {
+            return; // not Linux
+        };
+        let before = clock.read().unwrap();
+        let mut x = 0u64;
+        for i in 0..20_000_000u64 {
+            x = x.wrapping_mul(6364136223846793005).wrapping_add(i);
+        }
+        std::hint::black_box(x);
+        assert!(clock.read().unwrap() > before);
     }
 }

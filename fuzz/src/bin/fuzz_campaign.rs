@@ -35,9 +35,20 @@ struct Args {
     /// Save each finding's input here as TARGET-CASE.bin.
     #[arg(long, default_value = "fuzz-findings")]
     findings: PathBuf,
+    /// A case is a hang once it has used this much CPU time, or has used none for this long
+    /// (blocked).
+    #[arg(long, default_value_t = 20.0, value_parser = positive_seconds)]
+    hang_seconds: f64,
     /// List the targets and what each reads.
     #[arg(long)]
     list: bool,
+}
+
+fn positive_seconds(text: &str) -> Result<f64, String> {
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() && s > 0.0 && s < 1e6 => Ok(s),
+        _ => Err(format!("{text:?} is not a number of seconds in (0, 1e6)")),
+    }
 }
 
 fn row(report: &Report, reads: &str, first_case: u64) -> String {
@@ -107,7 +118,10 @@ fn main() -> std::process::ExitCode {
             args.seed,
             args.first_case,
             args.cases,
-            Limits::default(),
+            Limits {
+                hang: std::time::Duration::from_secs_f64(args.hang_seconds),
+                ..Limits::default()
+            },
             |r| {
                 // Findings as they come, so that a campaign cut short still shows them.
                 for f in &r.findings[shown..] {
