@@ -12,7 +12,7 @@ use harness::sim::world::SCENE_SEGMENT_BASE;
 use harness::sim::{scenes, SimConfig, World};
 use nalgebra::{Isometry3, Point3, Vector3};
 use policy::{ActionMode, Policy};
-use tasks::{Body, BodyKind, CameraSpec, WorldView};
+use tasks::{Body, BodyKind, CameraSpec, Geometry, Shape, WorldView};
 
 const SIZE: u32 = 128;
 
@@ -127,6 +127,61 @@ fn depth_scene() -> tasks::Scene {
         60f64.to_radians(),
     ));
     scene
+}
+
+/// A single triangle (an open mesh, no volume) 0.5 m above the table, and cameras above and
+/// below it.
+fn open_mesh_scene() -> tasks::Scene {
+    let mut scene = depth_scene();
+    scene.bodies.push(
+        Body::compound(
+            "sheet",
+            BodyKind::Fixed,
+            Isometry3::translation(0.9, 0.0, 0.5),
+            vec![Shape::at(
+                Geometry::TriMesh {
+                    vertices: vec![
+                        Point3::new(-0.3, -0.3, 0.0),
+                        Point3::new(0.3, -0.3, 0.0),
+                        Point3::new(0.0, 0.3, 0.0),
+                    ],
+                    triangles: vec![[0, 1, 2]],
+                },
+                [0.0, 0.0, 0.0],
+            )],
+        )
+        .with_color([0.1, 0.8, 0.1, 1.0]),
+    );
+    scene.cameras.push(CameraSpec::looking_at(
+        "up",
+        Point3::new(0.9, 0.0, 0.2),
+        Point3::new(0.9, 0.0, 1.0),
+        60f64.to_radians(),
+    ));
+    scene
+}
+
+#[test]
+fn an_open_mesh_is_seen_from_both_sides_though_back_faces_are_culled() {
+    let sheet = SCENE_SEGMENT_BASE + 2;
+    for (backend_name, backend) in backends() {
+        let mut renderer = open(backend);
+        let world = World::new(&open_mesh_scene(), SimConfig::default()).unwrap();
+        for camera in ["down", "up"] {
+            let frame = render_one(&mut renderer, &world, camera, Outputs::ALL);
+            let centre = (SIZE / 2 * SIZE + SIZE / 2) as usize;
+            let seg = frame.segmentation.unwrap();
+            assert_eq!(
+                seg[centre], sheet,
+                "{backend_name}: the {camera} camera should see the sheet at its centre"
+            );
+            let depth = frame.depth.unwrap()[centre];
+            assert!(
+                (depth - 0.5).abs() < 0.35,
+                "{backend_name}, {camera}: sheet at {depth} m"
+            );
+        }
+    }
 }
 
 #[test]

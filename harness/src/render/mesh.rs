@@ -70,6 +70,7 @@ pub fn tessellate(
         tracing::warn!("a shape of type {:?} is not rendered", shape.shape_type());
         return;
     };
+    let open = shape.as_trimesh().is_some();
     let to_body = |p: [f32; 3]| local * Point3::new(p[0] as f64, p[1] as f64, p[2] as f64);
     let centroid = points
         .iter()
@@ -86,19 +87,33 @@ pub fn tessellate(
         normal.normalize_mut();
         // Primitives are convex: face normals point away from the centre.
         let centre = (a.coords + b.coords + c.coords) / 3.0;
-        if normal.dot(&(centre - centroid)) < 0.0 {
+        let inward = normal.dot(&(centre - centroid)) < 0.0;
+        if inward {
             normal = -normal;
         }
         let n = [normal.x as f32, normal.y as f32, normal.z as f32];
-        for p in [a, b, c] {
-            out.push(Vertex {
-                position: [p.x as f32, p.y as f32, p.z as f32],
-                normal: n,
-                color,
-                body,
-                segment,
-                material,
-            });
+        // Counter-clockwise seen from outside: the pipelines cull back faces, which on a closed
+        // primitive are hidden behind its front faces (drawn first, they were shaded and then
+        // overdrawn, the largest part of a software rasteriser's frame). A triangle mesh may be
+        // open and seen from either side, so each of its triangles is drawn both ways round.
+        let outward = if inward { [a, c, b] } else { [a, b, c] };
+        let inward_too = [outward[0], outward[2], outward[1]];
+        let windings: &[[Point3<f64>; 3]] = if open {
+            &[outward, inward_too]
+        } else {
+            &[outward]
+        };
+        for corners in windings {
+            for p in corners {
+                out.push(Vertex {
+                    position: [p.x as f32, p.y as f32, p.z as f32],
+                    normal: n,
+                    color,
+                    body,
+                    segment,
+                    material,
+                });
+            }
         }
     }
 }

@@ -200,7 +200,8 @@ fn render_pipelines(
                 buffers: &vertex_layout,
             },
             primitive: wgpu::PrimitiveState {
-                cull_mode: None,
+                // Every closed primitive is wound counter-clockwise seen from outside (`mesh`).
+                cull_mode: Some(wgpu::Face::Back),
                 ..Default::default()
             },
             depth_stencil: depth(bias),

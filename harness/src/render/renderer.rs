@@ -177,6 +177,12 @@ impl Renderer {
                 );
             }
         }
+        tracing::debug!(
+            triangles = vertices.len() / 3,
+            shadow_casting = shadow_caster_count / 3,
+            slots = slots.len(),
+            "scene tessellated for rendering"
+        );
         let bytes = mesh::vertex_bytes(&vertices);
         let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("vertices"),
