@@ -129,8 +129,8 @@ fn depth_scene() -> tasks::Scene {
     scene
 }
 
-/// A single triangle (an open mesh, no volume) 0.5 m above the table, and cameras above and
-/// below it.
+/// A single triangle (an open mesh, no volume) 0.5 m above the table, and a camera looking up
+/// at it from 0.3 m below (the depth scene's "down" camera looks at it from above).
 fn open_mesh_scene() -> tasks::Scene {
     let mut scene = depth_scene();
     scene.bodies.push(
@@ -167,7 +167,8 @@ fn an_open_mesh_is_seen_from_both_sides_though_back_faces_are_culled() {
     for (backend_name, backend) in backends() {
         let mut renderer = open(backend);
         let world = World::new(&open_mesh_scene(), SimConfig::default()).unwrap();
-        for camera in ["down", "up"] {
+        // The sheet lies 0.5 m below the down camera and 0.3 m above the up one.
+        for (camera, distance) in [("down", 0.5), ("up", 0.3)] {
             let frame = render_one(&mut renderer, &world, camera, Outputs::ALL);
             let centre = (SIZE / 2 * SIZE + SIZE / 2) as usize;
             let seg = frame.segmentation.unwrap();
@@ -177,8 +178,8 @@ fn an_open_mesh_is_seen_from_both_sides_though_back_faces_are_culled() {
             );
             let depth = frame.depth.unwrap()[centre];
             assert!(
-                (depth - 0.5).abs() < 0.35,
-                "{backend_name}, {camera}: sheet at {depth} m"
+                (depth - distance).abs() < 2e-3,
+                "{backend_name}, {camera}: sheet at {depth} m, not {distance} m"
             );
         }
     }
