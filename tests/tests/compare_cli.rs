@@ -148,6 +148,8 @@ fn nightly_reruns_a_baseline_and_writes_the_comparison_and_bmf() {
         "close_box",
         "--trials",
         "5",
+        "--appearance",
+        "legacy",
         "--baseline",
         b,
         "--out",
@@ -158,6 +160,7 @@ fn nightly_reruns_a_baseline_and_writes_the_comparison_and_bmf() {
         serde_json::from_str(&std::fs::read_to_string(&baseline).unwrap()).unwrap();
     assert_eq!(file["format"], "harness-baseline/1");
     assert_eq!(file["episodes"].as_array().unwrap().len(), 5);
+    assert_eq!(file["config"]["appearance"], "legacy", "--appearance kept");
 
     let night = tmp.path().join("night");
     // Outcomes only: the speed check's verdict is tested on fixed figures above, and two
@@ -232,6 +235,10 @@ fn the_committed_mind_baseline_is_of_the_shipped_checkpoint() {
         serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap();
     assert_eq!(file["format"], "harness-baseline/1");
     assert_eq!(file["config"]["policy"], "mind");
+    assert_eq!(
+        file["config"]["appearance"], "legacy",
+        "the shipped MinD was trained on the legacy look"
+    );
     assert!(
         file["config"]["checkpoint"].is_null(),
         "the shipped checkpoint, no path"

@@ -41,8 +41,12 @@ pub struct NightlyArgs {
     /// Where the run, the comparison and the dashboard file go [default: runs/nightly-<utc>].
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
+    /// Family-wise significance level of the success tests (McNemar on the paired seeds, Holm
+    /// across tasks).
     #[arg(long, default_value_t = 0.05)]
     pub alpha: f64,
+    /// The relative drop of median loop FPS (or rise of policy milliseconds per action) taken as a
+    /// speed regression.
     #[arg(long, default_value_t = 0.2)]
     pub fps_tolerance: f64,
     /// Episodes in parallel [default: the cores].
@@ -61,6 +65,10 @@ pub struct NightlyArgs {
     /// With --update: trials per task.
     #[arg(long, default_value_t = 25)]
     pub trials: usize,
+    /// With --update: the look the cameras render, rlbench or legacy [default: rlbench]. The
+    /// shipped mind-tiny was trained on legacy, so its baseline is written with legacy.
+    #[arg(long, value_name = "NAME", requires = "update")]
+    pub appearance: Option<String>,
 }
 
 fn read_baseline(path: &Path) -> Result<Baseline, Failure> {
@@ -184,6 +192,7 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
             policy: Some(args.policy.clone()),
             checkpoint: args.checkpoint.clone(),
             trials: Some(args.trials),
+            appearance: args.appearance.clone(),
             ..RunArgs::default()
         })?,
     };
