@@ -178,6 +178,8 @@ pub struct Body {
     /// the world's (0: the world's). rapier runs the body's whole contact group at that count, so
     /// a light body pushed by a heavy one (sweep_to_dustpan's dirt) costs more only while pushed.
     pub min_solver_iterations: usize,
+    /// Whether it is drawn into the main light's shadow map. It always receives shadows.
+    pub casts_shadow: bool,
 }
 
 /// A shape placed in its body's frame.
@@ -323,6 +325,7 @@ impl Body {
             graspable: false,
             collides: true,
             min_solver_iterations: 0,
+            casts_shadow: true,
         }
     }
 
@@ -332,6 +335,12 @@ impl Body {
             shapes,
             ..Body::cuboid(name, kind, pose, Vector3::new(0.01, 0.01, 0.01))
         }
+    }
+
+    /// Drawn and shadowed by others, but left out of the shadow map.
+    pub fn casting_no_shadow(mut self) -> Body {
+        self.casts_shadow = false;
+        self
     }
 
     /// Seen by the cameras, ignored by physics.

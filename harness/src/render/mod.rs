@@ -5,7 +5,8 @@
 //!   install;
 //! - [`renderer`]: the renderer of a [`crate::sim::World`]; [`pipelines`]: its GPU state;
 //! - [`camera`]: intrinsics, extrinsics and projection;
-//! - [`mesh`]: shapes as triangles; PNG output is `results::png`.
+//! - [`mesh`]: shapes as triangles; [`shadow`]: the light's view, fitted to the shadow casters;
+//!   PNG output is `results::png`.
 
 pub mod appearance;
 pub mod camera;
@@ -14,6 +15,7 @@ pub mod gpu;
 pub mod mesh;
 pub mod pipelines;
 pub mod renderer;
+pub mod shadow;
 
 pub use appearance::{Appearance, RenderOptions};
 pub use camera::{camera_view, CameraView, Intrinsics};

@@ -11,7 +11,10 @@ pub const CAMERA_UNIFORM_SIZE: u64 = 256;
 pub const CAMERA_STRUCT_SIZE: u64 = 256;
 pub const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 pub const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
-pub const SHADOW_MAP_SIZE: u32 = 512;
+/// Texels per side of the shadow map. Over the about 1 m the casters span (`shadow`'s fit), a
+/// texel is about 4 mm: finer than a 128 px front camera's pixel on the table (about 8 mm). A
+/// larger map costs fill on a software rasteriser (384: 11% fewer front renders/s at the default).
+pub const SHADOW_MAP_SIZE: u32 = 256;
 
 pub struct Pipelines {
     pub rgb: wgpu::RenderPipeline,

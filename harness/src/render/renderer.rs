@@ -10,7 +10,10 @@ use super::appearance::RenderOptions;
 use super::camera::CameraView;
 use super::gpu::{Gpu, RenderError};
 use super::mesh::{self, Vertex};
-use super::pipelines::{Pipelines, Targets, CAMERA_UNIFORM_SIZE, MAX_BODIES, MAX_CAMERAS};
+use super::pipelines::{
+    Pipelines, Targets, CAMERA_UNIFORM_SIZE, MAX_BODIES, MAX_CAMERAS, SHADOW_MAP_SIZE,
+};
+use super::shadow::ShadowFrustum;
 use crate::sim::convert::pose_from_rapier;
 use crate::sim::World;
 
@@ -70,14 +73,17 @@ pub struct Renderer {
     pipelines: Pipelines,
     vertex_buffer: Option<wgpu::Buffer>,
     vertex_count: u32,
-    /// The vertices before the decor's: what casts shadows (the room and the table's legs only
-    /// receive them, which saves most of the shadow pass's fill on a software rasteriser).
-    shadow_caster_count: u32,
+    /// The vertices that cast shadows, between the scene's that do not (the table) and the
+    /// decor's (the room and the table's legs): what only receives shadows is left out of the
+    /// shadow pass, which saves most of its fill on a software rasteriser.
+    shadow_casters: std::ops::Range<u32>,
     /// What each body slot's transform follows: a rigid body, or a mark cell drawn on one (its
     /// transform collapses to nothing once the cell is removed); `None` is the decor's slot,
     /// placed in the world already.
     body_slots: Vec<Option<(RigidBodyHandle, Option<(usize, usize)>)>>,
     labels: Vec<(u32, String)>,
+    shadow_frustum: Option<ShadowFrustum>,
+    /// The light's view-projection of the frame being rendered (fitted by `shadow_frustum`).
     light_view_proj: Matrix4<f64>,
     light: tasks::Light,
     targets: HashMap<usize, Targets>,
@@ -101,9 +107,10 @@ impl Renderer {
             pipelines,
             vertex_buffer: None,
             vertex_count: 0,
-            shadow_caster_count: 0,
+            shadow_casters: 0..0,
             body_slots: Vec::new(),
             labels: Vec::new(),
+            shadow_frustum: None,
             light_view_proj: Matrix4::identity(),
             light: tasks::Light::default(),
             targets: HashMap::new(),
@@ -128,8 +135,17 @@ impl Renderer {
         let mut slots: Vec<Option<(RigidBodyHandle, Option<(usize, usize)>)>> = Vec::new();
         let mut vertices: Vec<Vertex> = Vec::new();
         let mut labels: Vec<(u32, String)> = Vec::new();
-        let parts = world.render_parts();
+        let mut parts = world.render_parts();
+        if self.options.shadows {
+            // Stable: the casters keep their order, after the parts that cast no shadow. Without
+            // a shadow pass the order stays the scene's, so those images are the same as before.
+            parts.sort_by_key(|part| part.casts_shadow);
+        }
+        let mut first_caster = None;
         for part in &parts {
+            if part.casts_shadow && first_caster.is_none() {
+                first_caster = Some(vertices.len() as u32);
+            }
             let key = Some((part.body, part.mark));
             let slot = match slots.iter().position(|s| *s == key) {
                 Some(slot) => slot,
@@ -156,7 +172,7 @@ impl Renderer {
                 &mut vertices,
             );
         }
-        let shadow_caster_count = vertices.len() as u32;
+        let shadow_casters = first_caster.unwrap_or(vertices.len() as u32)..vertices.len() as u32;
         let decor = world.decor_parts();
         if self.options.appearance.materials() && !decor.is_empty() {
             if slots.len() >= MAX_BODIES {
@@ -179,7 +195,7 @@ impl Renderer {
         }
         tracing::debug!(
             triangles = vertices.len() / 3,
-            shadow_casting = shadow_caster_count / 3,
+            shadow_casting = shadow_casters.len() / 3,
             slots = slots.len(),
             "scene tessellated for rendering"
         );
@@ -193,12 +209,17 @@ impl Renderer {
         self.gpu.queue.write_buffer(&buffer, 0, &bytes);
         self.vertex_buffer = Some(buffer);
         self.vertex_count = vertices.len() as u32;
-        self.shadow_caster_count = shadow_caster_count;
+        self.shadow_casters = shadow_casters.clone();
         self.body_slots = slots;
         labels.sort();
         self.labels = labels;
         self.light = world.light;
-        self.light_view_proj = light_view_projection(world, &parts);
+        self.shadow_frustum = Some(ShadowFrustum::new(
+            scene_centre(world, &parts),
+            Vector3::from(world.light.direction),
+            &vertices[shadow_casters.start as usize..shadow_casters.end as usize],
+            SHADOW_MAP_SIZE,
+        ));
         Ok(())
     }
 
@@ -219,13 +240,21 @@ impl Renderer {
             .clone()
             .ok_or_else(|| RenderError::Input("no world loaded".into()))?;
         let views = camera_views(world, requests, self.options.appearance)?;
-        self.upload_bodies(world);
+        let poses = self.slot_poses(world);
+        self.upload_bodies(&poses);
         let mut encoder = self
             .gpu
             .device
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             });
+        if let Some(frustum) = self
+            .shadow_frustum
+            .as_ref()
+            .filter(|_| self.options.shadows)
+        {
+            self.light_view_proj = frustum.view_projection(&poses);
+        }
         if self.options.shadows && outputs.rgb {
             self.upload_uniform(MAX_CAMERAS, &self.light_view_proj, &Matrix4::identity());
             self.shadow_pass(&mut encoder, &vertex_buffer);
@@ -399,7 +428,7 @@ impl Renderer {
             slot,
             vertices,
             &self.pipelines.shadow_bind_group,
-            self.vertex_count,
+            0..self.vertex_count,
         );
     }
 
@@ -426,7 +455,7 @@ impl Renderer {
             MAX_CAMERAS,
             vertices,
             &self.pipelines.no_shadow_bind_group,
-            self.shadow_caster_count,
+            self.shadow_casters.clone(),
         );
     }
 
@@ -437,7 +466,7 @@ impl Renderer {
         slot: usize,
         vertices: &wgpu::Buffer,
         shadow: &wgpu::BindGroup,
-        vertex_count: u32,
+        vertices_drawn: std::ops::Range<u32>,
     ) {
         pass.set_pipeline(pipeline);
         pass.set_bind_group(
@@ -448,22 +477,31 @@ impl Renderer {
         pass.set_bind_group(1, &self.pipelines.bodies_bind_group, &[]);
         pass.set_bind_group(2, shadow, &[]);
         pass.set_vertex_buffer(0, vertices.slice(..));
-        pass.draw(0..vertex_count, 0..1);
+        pass.draw(vertices_drawn, 0..1);
     }
 
-    fn upload_bodies(&self, world: &World) {
-        let mut bytes = Vec::with_capacity(self.body_slots.len() * 64);
-        for slot in &self.body_slots {
-            let transform = match slot {
-                None => Matrix4::identity(),
-                Some((_, Some((set, cell)))) if !world.mark_visible(*set, *cell) => {
-                    Matrix4::zeros()
-                }
+    /// Each body slot's pose now; `None` for a mark cell that has been removed.
+    fn slot_poses(&self, world: &World) -> Vec<Option<Isometry3<f64>>> {
+        self.body_slots
+            .iter()
+            .map(|slot| match slot {
+                None => Some(Isometry3::identity()),
+                Some((_, Some((set, cell)))) if !world.mark_visible(*set, *cell) => None,
                 Some((handle, _)) => {
-                    pose_from_rapier(world.physics.bodies[*handle].position()).to_homogeneous()
+                    Some(pose_from_rapier(world.physics.bodies[*handle].position()))
                 }
-            };
-            push_matrix(&mut bytes, &transform);
+            })
+            .collect()
+    }
+
+    /// The slots' transforms; a removed mark cell's collapses to nothing.
+    fn upload_bodies(&self, poses: &[Option<Isometry3<f64>>]) {
+        let mut bytes = Vec::with_capacity(poses.len() * 64);
+        for pose in poses {
+            push_matrix(
+                &mut bytes,
+                &pose.map_or(Matrix4::zeros(), |p| p.to_homogeneous()),
+            );
         }
         self.gpu
             .queue
@@ -654,39 +692,13 @@ fn camera_views(
     Ok(views)
 }
 
-/// An orthographic view along the light covering the scene's bodies as placed at load time.
-fn light_view_projection(world: &World, parts: &[crate::sim::world::RenderPart]) -> Matrix4<f64> {
+/// Where the light's view is aimed for an episode: the mean of the bodies' positions at load.
+fn scene_centre(world: &World, parts: &[crate::sim::world::RenderPart]) -> Point3<f64> {
     let mut centre = Vector3::zeros();
-    let mut count = 0.0;
     for part in parts {
         centre += pose_from_rapier(world.physics.bodies[part.body].position())
             .translation
             .vector;
-        count += 1.0;
     }
-    let centre = Point3::from(centre / f64::max(count, 1.0));
-    let direction = Vector3::from(world.light.direction).normalize();
-    let (half, depth) = (1.5, 6.0);
-    let eye = centre - direction * (depth / 2.0);
-    let view = Isometry3::look_at_rh(&eye, &centre, &Vector3::y()).to_homogeneous();
-    // Orthographic: x, y in [-half, half] -> [-1, 1]; view z in [-depth, 0] -> [0, 1] (wgpu depth).
-    let ortho = Matrix4::new(
-        1.0 / half,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        1.0 / half,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        -1.0 / depth,
-        0.0,
-        0.0,
-        0.0,
-        0.0,
-        1.0,
-    );
-    ortho * view
+    Point3::from(centre / f64::max(parts.len() as f64, 1.0))
 }

@@ -163,6 +163,7 @@ impl World {
                     segment,
                     label: marks.name.clone(),
                     mark: Some((k, i)),
+                    casts_shadow: true,
                 });
             }
         }

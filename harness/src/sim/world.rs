@@ -37,6 +37,7 @@ pub(crate) struct SceneBody {
     pub graspable: bool,
     pub color: [f32; 4],
     pub material: tasks::Material,
+    pub casts_shadow: bool,
 }
 
 #[derive(Debug, Clone)]
@@ -100,6 +101,8 @@ pub struct RenderPart {
     pub label: String,
     /// A mark cell (set, cell), drawn only while it is not removed.
     pub mark: Option<(usize, usize)>,
+    /// Drawn into the main light's shadow map.
+    pub casts_shadow: bool,
 }
 
 /// Segmentation ids: robot link `i` is `1 + i`; scene body `j` is `SCENE_SEGMENT_BASE + j`.
@@ -125,6 +128,7 @@ fn insert_bodies(
             name: body.name.clone(),
             handle,
             graspable: body.graspable,
+            casts_shadow: body.casts_shadow,
             color: body.color,
             material: body.material,
         });
@@ -430,6 +434,7 @@ impl World {
                         segment: 1 + link_id as u32,
                         label: link.name.clone(),
                         mark: None,
+                        casts_shadow: true,
                     }),
                     Err(e) => tracing::warn!("link '{}' visual not rendered: {e}", link.name),
                 }
@@ -451,6 +456,7 @@ impl World {
                     segment: SCENE_SEGMENT_BASE + j as u32,
                     label: body.name.clone(),
                     mark: None,
+                    casts_shadow: body.casts_shadow,
                 });
             }
         }

@@ -81,6 +81,7 @@ impl Task for CloseBox {
             graspable: false,
             collides: true,
             min_solver_iterations: 0,
+            casts_shadow: true,
         };
         // The lid, 0.35 (x) x 0.268 (y) x 0.01, declared at joint position 0, where it is raised
         // 0.2531 rad above flat (flat, i.e. closed, at the lower limit).

@@ -34,6 +34,9 @@ pub fn table() -> Body {
     .with_friction(0.5)
     .with_color([0.62, 0.50, 0.38, 1.0])
     .with_material(Material::Wood)
+    // Its shadow falls under it, on the floor and the legs, where no camera sees it; in the
+    // shadow map it would only set the map's extent (1.6 m instead of about 1 m) and fill it.
+    .casting_no_shadow()
 }
 
 /// An RLBench scene: the robot at its start configuration on the table, RLBench's five cameras,

@@ -88,6 +88,7 @@ impl Task for ToiletSeatDown {
             graspable: false,
             collides: true,
             min_solver_iterations: 0,
+            casts_shadow: true,
         };
         let seat_pose = Isometry3::translation(
             SEAT_DOWN_CENTRE[0],
