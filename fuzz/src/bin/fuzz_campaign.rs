@@ -123,9 +123,10 @@ fn main() -> std::process::ExitCode {
                 ..Limits::default()
             },
             |r| {
-                // Findings as they come, so that a campaign cut short still shows them.
+                // Findings as they come, input saved, so a campaign cut short loses none.
                 for f in &r.findings[shown..] {
                     eprintln!("{name}: case {}: {:?}", f.case, f.problem);
+                    save_finding(&args.findings, &name, f.case, &f.input);
                 }
                 shown = r.findings.len();
                 if r.cases % 50_000 == 0 {
@@ -140,11 +141,11 @@ fn main() -> std::process::ExitCode {
         );
         println!("{}", report.line());
         for f in &report.findings {
-            println!("  case {}: {:?}", f.case, f.problem);
-            let _ = std::fs::create_dir_all(&args.findings);
-            let _ = std::fs::write(
-                args.findings.join(format!("{}-{}.bin", name, f.case)),
-                &f.input,
+            println!(
+                "  case {}: {:?} (input: {})",
+                f.case,
+                f.problem,
+                finding_path(&args.findings, &name, f.case).display()
             );
         }
         problems += report.findings.len();
@@ -161,5 +162,38 @@ fn main() -> std::process::ExitCode {
         std::process::ExitCode::from(1)
     } else {
         std::process::ExitCode::SUCCESS
+    }
+}
+
+fn finding_path(dir: &std::path::Path, target: &str, case: u64) -> std::path::PathBuf {
+    dir.join(format!("{target}-{case}.bin"))
+}
+
+fn save_finding(dir: &std::path::Path, target: &str, case: u64, input: &[u8]) {
+    let path = finding_path(dir, target, case);
+    if let Err(e) = std::fs::create_dir_all(dir).and_then(|()| std::fs::write(&path, input)) {
+        eprintln!(
+            "{target}: case {case}: its input was not saved to {}: {e}",
+            path.display()
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_finding_is_saved_where_the_summary_says_and_a_bad_folder_is_no_panic() {
+        let tmp = tempfile::tempdir().unwrap();
+        let dir = tmp.path().join("findings");
+        save_finding(&dir, "urdf", 42, b"<robot");
+        let path = finding_path(&dir, "urdf", 42);
+        assert_eq!(path, dir.join("urdf-42.bin"));
+        assert_eq!(std::fs::read(&path).unwrap(), b"<robot");
+        let file = tmp.path().join("a-file");
+        std::fs::write(&file, b"").unwrap();
+        save_finding(&file, "urdf", 43, b"x");
+        assert!(!finding_path(&file, "urdf", 43).exists());
     }
 }
