@@ -39,6 +39,10 @@ pub struct ServeConfig {
     pub connections: Option<usize>,
     /// Connections served at once; one more is refused with HTTP 503 and a reason.
     pub max_connections: usize,
+    /// How long a connected client may send nothing before the server closes its connection
+    /// (a client that vanished without closing would otherwise hold its slot for good); `None`:
+    /// as long as it likes.
+    pub idle_timeout: Option<std::time::Duration>,
 }
 
 /// The largest observation a client may send: two 2048-px RGB cameras fit with room to spare; a
@@ -273,10 +277,11 @@ fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
         .max_frame_size(Some(MAX_OBSERVATION_BYTES));
     let mut socket = tungstenite::accept_with_config(stream, Some(limits))
         .map_err(|e| format!("handshake: {e}"))?;
-    // Past the handshake a client may think as long as it likes between observations.
+    // Past the handshake a client may think as long as it likes between observations, or up to
+    // the idle timeout.
     socket
         .get_mut()
-        .set_read_timeout(None)
+        .set_read_timeout(config.idle_timeout)
         .map_err(|e| e.to_string())?;
     let session = session(config)?;
     let (policy, mode) = (&session.policy, session.mode);
@@ -299,6 +304,21 @@ fn handle(config: &ServeConfig, mut stream: TcpStream) -> Result<(), String> {
     loop {
         let message = match socket.read() {
             Ok(Message::Binary(bytes)) => bytes,
+            Err(tungstenite::Error::Io(e))
+                if matches!(
+                    e.kind(),
+                    std::io::ErrorKind::WouldBlock | std::io::ErrorKind::TimedOut
+                ) =>
+            {
+                let seconds = config.idle_timeout.map_or(0.0, |t| t.as_secs_f64());
+                tracing::info!("closed a connection idle for {seconds} s (--idle-timeout)");
+                let _ = socket.close(Some(CloseFrame {
+                    code: CloseCode::Away,
+                    reason: format!("idle for {seconds} s (--idle-timeout)").into(),
+                }));
+                let _ = socket.flush();
+                return Ok(());
+            }
             Ok(Message::Close(_)) | Err(_) => return Ok(()),
             Ok(_) => continue,
         };
@@ -392,6 +412,7 @@ mod tests {
             action_mode: None,
             connections: None,
             max_connections: 4,
+            idle_timeout: None,
         }
     }
 

@@ -2,7 +2,7 @@
 //! 60), each checking that every answer is the one for its own request (the expert's keyframes
 //! of the seed it asked for), per-request latency (p50, p99), the server's resident memory over
 //! the run, a client that disconnects mid-frame while the others go on, and the connection limit
-//! refusing a 17th client with a reason.
+//! refusing a 17th client with a reason; and `--idle-timeout` freeing the slot of a silent client.
 
 use std::io::{Read, Write};
 use std::net::TcpStream;
@@ -27,10 +27,10 @@ impl Drop for Server {
     }
 }
 
-fn start(port: u16) -> Server {
+fn start(port: u16, options: &[&str]) -> Server {
     let child = Command::new(harness_bin())
         .args(["serve", "--policy", "expert", "--port", &port.to_string()])
-        .args(["--max-connections", &CLIENTS.to_string()])
+        .args(options)
         .env_remove("RUST_LOG")
         .stdout(Stdio::null())
         .stderr(Stdio::null())
@@ -160,7 +160,7 @@ fn sixteen_clients_get_their_own_answers_with_flat_memory_and_a_connection_limit
         .local_addr()
         .unwrap()
         .port();
-    let server = start(port);
+    let server = start(port, &["--max-connections", &CLIENTS.to_string()]);
     let pid = server.0.id();
     let stop = Arc::new(AtomicBool::new(false));
     let clients: Vec<_> = (0..CLIENTS as u64)
@@ -228,4 +228,61 @@ fn sixteen_clients_get_their_own_answers_with_flat_memory_and_a_connection_limit
         last <= first * 1.1 + 8.0,
         "memory grew: {first:.1} MiB, then {last:.1} MiB ({memory:?})"
     );
+}
+
+fn connect_within(port: u16, limit: Duration) -> Socket {
+    let began = Instant::now();
+    loop {
+        match connect(port) {
+            Ok(socket) => return socket,
+            Err(_) if began.elapsed() < limit => std::thread::sleep(Duration::from_millis(100)),
+            Err(e) => panic!("no connection within {limit:?}: {e}"),
+        }
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+#[test]
+fn an_idle_client_is_closed_after_the_idle_timeout_and_its_slot_serves_another() {
+    let port = free_port();
+    let _server = start(port, &["--max-connections", "1", "--idle-timeout", "1"]);
+    // The start-up probe's connection may still hold the one slot for a moment.
+    let mut silent = connect_within(port, Duration::from_secs(10));
+    // While the silent client holds the only slot, a second one is refused.
+    let refused = connect(port);
+    assert!(refused.is_err(), "a second client got in beside the first");
+    let began = Instant::now();
+    let closed = loop {
+        match silent.read() {
+            Ok(Message::Close(frame)) => break frame,
+            Ok(other) => panic!("the server sent {other:?} to a silent client"),
+            Err(e) => panic!("no close frame: {e}"),
+        }
+    };
+    let waited = began.elapsed();
+    assert!(
+        waited >= Duration::from_millis(500) && waited < Duration::from_secs(20),
+        "closed after {waited:?}"
+    );
+    let reason = closed.expect("a close frame with a reason").reason;
+    assert!(reason.contains("--idle-timeout"), "{reason}");
+    drop(silent);
+    // The slot is free again.
+    let mut next = connect_within(port, Duration::from_secs(10));
+    next.send(Message::Binary(request(3).into())).unwrap();
+    match next.read().unwrap() {
+        Message::Binary(answer) => {
+            let value = decode(&answer).unwrap();
+            let actions = decode_array(get(&value, "actions").unwrap()).unwrap();
+            assert_eq!(actions.values, expected(3));
+        }
+        other => panic!("no answer: {other:?}"),
+    }
 }

@@ -43,6 +43,10 @@ pub struct ServeArgs {
     /// answered HTTP 503 with the reason.
     #[arg(long, default_value_t = 64)]
     pub max_connections: usize,
+    /// Close a client's connection after this many seconds without a message from it, freeing its
+    /// slot (a client that vanished without closing holds it otherwise) [default: never].
+    #[arg(long, value_name = "SECONDS")]
+    pub idle_timeout: Option<f64>,
 }
 
 pub fn serve(args: ServeArgs) -> Result<(), Failure> {
@@ -73,6 +77,19 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
             .transpose()?,
         connections: args.connections,
         max_connections: args.max_connections,
+        idle_timeout: args
+            .idle_timeout
+            .map(|s| {
+                std::time::Duration::try_from_secs_f64(s)
+                    .ok()
+                    .filter(|d| !d.is_zero())
+                    .ok_or_else(|| {
+                        Failure::Input(format!(
+                            "--idle-timeout {s}: give a positive number of seconds"
+                        ))
+                    })
+            })
+            .transpose()?,
     };
     if config.max_connections == 0 {
         return Err(Failure::Input(
