@@ -163,3 +163,65 @@ fn sigterm_and_sigint_stop_the_run_cleanly_and_resume_finishes_it() {
         assert_eq!(without_timing(&got), without_timing(&want), "SIG{signal}");
     }
 }
+
+#[test]
+fn sigint_stops_a_collection_with_every_finished_demonstration_listed_and_no_partial_folder() {
+    let tmp = tempfile::tempdir().unwrap();
+    let out = tmp.path().join("demos");
+    let mut child = Command::new(harness_bin())
+        .args(["collect", "--task", "close_box", "--episodes", "200"])
+        .args(["--cameras", "front", "--image-size", "32", "--out"])
+        .arg(&out)
+        .env_remove("RUST_LOG")
+        .stderr(Stdio::piped())
+        .stdout(Stdio::null())
+        .spawn()
+        .unwrap();
+    let listed = |out: &Path| -> Vec<String> {
+        std::fs::read_to_string(out.join("manifest.json"))
+            .ok()
+            .and_then(|t| serde_json::from_str::<serde_json::Value>(&t).ok())
+            .map_or(Vec::new(), |m| {
+                m["episodes"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .map(|e| e["dir"].as_str().unwrap().to_string())
+                    .collect()
+            })
+    };
+    let began = Instant::now();
+    while listed(&out).len() < 2 {
+        assert!(
+            began.elapsed() < Duration::from_secs(180),
+            "the collection never got going"
+        );
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the collection ended before the signal"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let output = child.wait_with_output().unwrap();
+    let err = stderr(&output);
+    assert_eq!(output.status.code(), Some(130), "{err}");
+    assert!(err.contains("SIGINT stopped the collection"), "{err}");
+    let listed = listed(&out);
+    assert!(listed.len() >= 2 && listed.len() < 200, "{listed:?}");
+    let mut folders: Vec<String> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .filter(|e| e.path().is_dir())
+        .map(|e| e.file_name().to_string_lossy().into_owned())
+        .collect();
+    folders.sort();
+    assert_eq!(folders, listed, "a folder the manifest does not list");
+    for dir in &listed {
+        assert!(out.join(dir).join("episode.json").exists(), "{dir}");
+    }
+}

@@ -1,7 +1,9 @@
 //! `harness collect`: expert demonstrations for training, one folder per episode, written as each
 //! finishes, so that a dataset trains without being loaded into memory and a killed collection keeps
 //! every finished episode. The format (`harness-demos/1`) is `policy::demos`; the episodes run on
-//! the engine with a `DemoSink`.
+//! the engine with a `DemoSink`. SIGINT or SIGTERM stops it as it stops a run: the running
+//! demonstration is abandoned and its folder removed, the manifest lists every finished one, and
+//! the exit code is 128 + the signal's number.
 
 use std::path::PathBuf;
 
@@ -88,11 +90,26 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         )),
     );
     let mut expert = policy::expert::Expert::new();
+    crate::interrupt::on_signals_stop_the_run();
+    let stopped = |signal: i32, manifest: &Manifest| {
+        Failure::Interrupted(
+            signal,
+            format!(
+                "{} stopped the collection: {} demonstrations are finished and listed in {}; the                  one running was abandoned and its folder removed",
+                crate::interrupt::name(signal),
+                manifest.episodes.len(),
+                args.out.join("manifest.json").display()
+            ),
+        )
+    };
     for name in tasks {
         let task = tasks::lookup(name).map_err(Failure::Input)?;
         let mode = forced_mode.unwrap_or_else(|| task.default_action_mode());
         let (mut kept, mut failed, mut attempt) = (0usize, 0usize, 0usize);
         while kept < args.episodes {
+            if let Some(signal) = crate::interrupt::requested() {
+                return Err(stopped(signal, &manifest));
+            }
             if attempt >= 3 * args.episodes + 10 {
                 return Err(Failure::Negative(format!(
                     "{name}: the expert failed {failed} of {attempt} demonstrations in {}",
@@ -127,6 +144,10 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
             };
             let mut demo = DemoSink::new(dir.clone()).with_intermediate_every(every);
             let result = rollout(&mut env, episode, &start, &mut expert, &mut [&mut demo]);
+            if let (true, Some(signal)) = (result.interrupted, crate::interrupt::requested()) {
+                let _ = std::fs::remove_dir_all(&dir);
+                return Err(stopped(signal, &manifest));
+            }
             if !result.success_once {
                 failed += 1;
                 let _ = std::fs::remove_dir_all(&dir);
