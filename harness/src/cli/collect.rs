@@ -18,7 +18,8 @@ use crate::sim::SimConfig;
 
 #[derive(Debug, Args)]
 pub struct CollectArgs {
-    /// Task to collect (repeatable): a name from `harness list`, or `all`, `rlbench`, `real`.
+    /// Task to collect (repeatable, or a comma-separated list): a name from `harness list`, or
+    /// `all`, `rlbench`, `real`.
     #[arg(long = "task", value_name = "TASK", required = true)]
     pub tasks: Vec<String>,
     /// Successful demonstrations per task (the paper uses 100); variations take turns.

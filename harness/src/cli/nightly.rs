@@ -32,7 +32,8 @@ pub struct Baseline {
 
 #[derive(Debug, Args)]
 pub struct NightlyArgs {
-    /// Tasks: all, rlbench, real, or a task name (the baseline must cover them).
+    /// Tasks: all, rlbench, real, or task names separated by commas (the baseline must cover
+    /// them).
     #[arg(long, default_value = "all")]
     pub suite: String,
     /// The baseline file.

@@ -15,7 +15,8 @@ use crate::failure::Failure;
 #[derive(Debug, Clone, Default, Args, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub struct RunArgs {
-    /// Task to evaluate (repeatable): a name from `harness list`, or `all`, `rlbench`, `real`.
+    /// Task to evaluate (repeatable, or a comma-separated list): a name from `harness list`, or
+    /// `all`, `rlbench`, `real`.
     #[arg(long = "task", value_name = "TASK")]
     #[serde(default)]
     pub tasks: Vec<String>,

@@ -221,7 +221,8 @@ impl Shard {
     }
 }
 
-/// `--task` values expanded: `all`, `rlbench` and `real` name suites; names are checked.
+/// `--task` values expanded: each a name or a comma-separated list of them; `all`, `rlbench` and
+/// `real` name suites; names are checked, and a task named twice runs once.
 pub fn expand_tasks(names: &[String]) -> Result<Vec<String>, Failure> {
     if names.is_empty() {
         return Err(Failure::Input(
@@ -230,8 +231,17 @@ pub fn expand_tasks(names: &[String]) -> Result<Vec<String>, Failure> {
         ));
     }
     let mut out: Vec<String> = Vec::new();
-    for name in names {
-        let selected: Vec<String> = match name.as_str() {
+    let pieces = names
+        .iter()
+        .flat_map(|list| list.split(',').map(move |name| (list, name.trim())));
+    for (list, name) in pieces {
+        if name.is_empty() {
+            return Err(Failure::Input(format!(
+                "--task '{list}': an empty name in the list; give names separated by commas, as \
+                 in --task close_box,phone_on_base"
+            )));
+        }
+        let selected: Vec<String> = match name {
             "all" => tasks::all().iter().map(|t| t.name().to_string()).collect(),
             "rlbench" | "real" => tasks::all()
                 .iter()

@@ -188,3 +188,29 @@ fn the_device_is_minds_and_part_of_the_experiment() {
     assert_ne!(on_gpu, cpu);
     assert_eq!(on_gpu.policy.label(), "mind-tiny (shipped) on wgpu");
 }
+
+#[test]
+fn tasks_come_repeated_or_as_comma_lists_and_a_gap_in_a_list_is_an_error() {
+    let names = |list: &[&str]| {
+        let owned: Vec<String> = list.iter().map(|s| s.to_string()).collect();
+        expand_tasks(&owned)
+    };
+    assert_eq!(
+        names(&["close_box,phone_on_base", "close_box"]).unwrap(),
+        ["close_box", "phone_on_base"]
+    );
+    assert_eq!(
+        names(&["real, close_box"]).unwrap(),
+        [
+            "pick_and_place",
+            "unplug_charger",
+            "wipe_whiteboard",
+            "close_box"
+        ]
+    );
+    let err = names(&["close_box,,phone_on_base"])
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("an empty name"), "{err}");
+    assert!(names(&["close_box,no_such_task"]).is_err());
+}
