@@ -130,12 +130,17 @@ fn stored_configurations_round_trip() {
         let path = concat!(env!("CARGO_MANIFEST_DIR"), "/../results/baselines/");
         let text = std::fs::read_to_string(format!("{path}{file}")).unwrap();
         let baseline: serde_json::Value = serde_json::from_str(&text).unwrap();
-        let mut stored = baseline["config"].clone();
-        assert!(stored.get("device").is_none(), "{file} predates --device");
-        assert!(
-            stored.get("appearance").is_none(),
-            "{file} predates --appearance"
-        );
+        let written = baseline["config"].clone();
+        if written.get("appearance").is_some() {
+            // Written since both options existed (mind-tiny.json, regenerated 2026-12-22).
+            let typed: RunConfig = serde_json::from_value(written.clone()).unwrap();
+            assert_eq!(serde_json::to_value(&typed).unwrap(), written, "{file}");
+        }
+        // The same configuration as a file from before them stores it.
+        let mut stored = written.clone();
+        let fields = stored.as_object_mut().unwrap();
+        fields.remove("device");
+        fields.remove("appearance");
         let typed: RunConfig = serde_json::from_value(stored.clone()).unwrap();
         assert_eq!(typed.appearance, crate::render::Appearance::Legacy);
         stored["appearance"] = "legacy".into();
