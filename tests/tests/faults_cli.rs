@@ -210,7 +210,11 @@ fn sigint_stops_a_collection_with_every_finished_demonstration_listed_and_no_par
     let output = child.wait_with_output().unwrap();
     let err = stderr(&output);
     assert_eq!(output.status.code(), Some(130), "{err}");
-    assert!(err.contains("SIGINT stopped the collection"), "{err}");
+    assert!(
+        err.contains("SIGINT stopped the collection")
+            && err.contains("; the one running was abandoned and its folder removed"),
+        "{err}"
+    );
     let listed = listed(&out);
     assert!(listed.len() >= 2 && listed.len() < 200, "{listed:?}");
     let mut folders: Vec<String> = std::fs::read_dir(&out)

@@ -96,7 +96,8 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         Failure::Interrupted(
             signal,
             format!(
-                "{} stopped the collection: {} demonstrations are finished and listed in {}; the                  one running was abandoned and its folder removed",
+                "{} stopped the collection: {} demonstrations are finished and listed in {}; the \
+                 one running was abandoned and its folder removed",
                 crate::interrupt::name(signal),
                 manifest.episodes.len(),
                 args.out.join("manifest.json").display()

@@ -73,8 +73,8 @@ pub struct Renderer {
     pipelines: Pipelines,
     vertex_buffer: Option<wgpu::Buffer>,
     vertex_count: u32,
-    /// The vertices that cast shadows, between the scene's that do not (the table) and the
-    /// decor's (the room and the table's legs): what only receives shadows is left out of the
+    /// With shadows, the vertices that cast them, between the scene's that do not (the table) and
+    /// the decor's (the room and the table's legs): what only receives shadows is left out of the
     /// shadow pass, which saves most of its fill on a software rasteriser.
     shadow_casters: std::ops::Range<u32>,
     /// What each body slot's transform follows: a rigid body, or a mark cell drawn on one (its
@@ -82,6 +82,7 @@ pub struct Renderer {
     /// placed in the world already.
     body_slots: Vec<Option<(RigidBodyHandle, Option<(usize, usize)>)>>,
     labels: Vec<(u32, String)>,
+    /// With shadows, the light's view of the loaded scene.
     shadow_frustum: Option<ShadowFrustum>,
     /// The light's view-projection of the frame being rendered (fitted by `shadow_frustum`).
     light_view_proj: Matrix4<f64>,
@@ -214,12 +215,14 @@ impl Renderer {
         labels.sort();
         self.labels = labels;
         self.light = world.light;
-        self.shadow_frustum = Some(ShadowFrustum::new(
-            scene_centre(world, &parts),
-            Vector3::from(world.light.direction),
-            &vertices[shadow_casters.start as usize..shadow_casters.end as usize],
-            SHADOW_MAP_SIZE,
-        ));
+        self.shadow_frustum = self.options.shadows.then(|| {
+            ShadowFrustum::new(
+                scene_centre(world, &parts),
+                Vector3::from(world.light.direction),
+                &vertices[shadow_casters.start as usize..shadow_casters.end as usize],
+                SHADOW_MAP_SIZE,
+            )
+        });
         Ok(())
     }
 
@@ -248,11 +251,7 @@ impl Renderer {
             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
                 label: Some("frame"),
             });
-        if let Some(frustum) = self
-            .shadow_frustum
-            .as_ref()
-            .filter(|_| self.options.shadows)
-        {
+        if let Some(frustum) = &self.shadow_frustum {
             self.light_view_proj = frustum.view_projection(&poses);
         }
         if self.options.shadows && outputs.rgb {
