@@ -102,28 +102,37 @@ fn a_full_disk_stops_the_run_with_the_io_code_and_resume_finishes_it() {
 /// Starts a run, waits until `episodes.csv` has at least `rows` episodes, sends `signal`, and
 /// returns the exit code and stderr.
 fn interrupt(out: &Path, signal: &str, rows: usize) -> (Option<i32>, String) {
-    let mut child = Command::new(harness_bin())
+    let child = Command::new(harness_bin())
         .args(run_args("400", out))
         .env_remove("RUST_LOG")
         .stderr(Stdio::piped())
         .stdout(Stdio::null())
         .spawn()
         .unwrap();
-    let began = Instant::now();
-    loop {
-        let lines = std::fs::read_to_string(out.join("episodes.csv"))
+    let output = signal_when(child, signal, Duration::from_secs(120), || {
+        std::fs::read_to_string(out.join("episodes.csv"))
             .map(|t| t.lines().count())
-            .unwrap_or(0);
-        if lines > rows {
-            break;
-        }
-        assert!(
-            began.elapsed() < Duration::from_secs(120),
-            "the run never got going"
-        );
+            .unwrap_or(0)
+            > rows
+    });
+    (output.status.code(), stderr(&output))
+}
+
+/// Sends `signal` to `child` once `ready` holds (failing if it does not within `limit`, or if
+/// the child ends first), then waits for the child to end.
+fn signal_when(
+    child: std::process::Child,
+    signal: &str,
+    limit: Duration,
+    ready: impl Fn() -> bool,
+) -> std::process::Output {
+    let mut child = child;
+    let began = Instant::now();
+    while !ready() {
+        assert!(began.elapsed() < limit, "the child never got going");
         assert!(
             child.try_wait().unwrap().is_none(),
-            "the run ended before the signal"
+            "the child ended before the signal"
         );
         std::thread::sleep(Duration::from_millis(20));
     }
@@ -132,8 +141,7 @@ fn interrupt(out: &Path, signal: &str, rows: usize) -> (Option<i32>, String) {
         .status()
         .unwrap();
     assert!(sent.success());
-    let output = child.wait_with_output().unwrap();
-    (output.status.code(), stderr(&output))
+    child.wait_with_output().unwrap()
 }
 
 #[test]
@@ -168,7 +176,7 @@ fn sigterm_and_sigint_stop_the_run_cleanly_and_resume_finishes_it() {
 fn sigint_stops_a_collection_with_every_finished_demonstration_listed_and_no_partial_folder() {
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("demos");
-    let mut child = Command::new(harness_bin())
+    let child = Command::new(harness_bin())
         .args(["collect", "--task", "close_box", "--episodes", "200"])
         .args(["--cameras", "front", "--image-size", "32", "--out"])
         .arg(&out)
@@ -190,24 +198,9 @@ fn sigint_stops_a_collection_with_every_finished_demonstration_listed_and_no_par
                     .collect()
             })
     };
-    let began = Instant::now();
-    while listed(&out).len() < 2 {
-        assert!(
-            began.elapsed() < Duration::from_secs(180),
-            "the collection never got going"
-        );
-        assert!(
-            child.try_wait().unwrap().is_none(),
-            "the collection ended before the signal"
-        );
-        std::thread::sleep(Duration::from_millis(20));
-    }
-    let sent = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(sent.success());
-    let output = child.wait_with_output().unwrap();
+    let output = signal_when(child, "INT", Duration::from_secs(180), || {
+        listed(&out).len() >= 2
+    });
     let err = stderr(&output);
     assert_eq!(output.status.code(), Some(130), "{err}");
     assert!(
