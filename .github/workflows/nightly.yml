@@ -23,8 +23,9 @@ jobs:
         run: |
           target/release/harness nightly --suite all --baseline results/baselines/expert.json \
             --fps-tolerance 0.6 --out runs/nightly
-      # MinD's floating point follows the CPU's vector units: on another CPU model a few seeds may
-      # flip either way; McNemar flags only a one-sided excess of pass->fail flips.
+      # On another CPU model MinD's renders differ in a few single pixels and burn's kernels now
+      # and then change an action slightly (no flip measured; README, Hardening). McNemar flags
+      # only a one-sided excess of pass->fail flips.
       - name: Nightly comparison (shipped MinD tiny)
         if: always()
         run: |

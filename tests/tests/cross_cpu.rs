@@ -6,12 +6,13 @@
 //! the second action (toilet_seat_down trial 1).
 //!
 //! The replay re-runs the physics and the controller from the recorded actions (not MinD, nor
-//! the renderer: llvmpipe's images differ between CPUs, see the README's Hardening section).
+//! the renderer, which has its own test below: llvmpipe's images are the same across CPUs only
+//! when Mesa is told to leave out AVX and FMA; see the README's Hardening section).
 
 use std::path::Path;
 use std::process::Command;
 
-use e2e::{harness_bin, run_ok};
+use e2e::{harness_bin, run_ok, stderr};
 
 fn qemu() -> Option<&'static str> {
     let found = Command::new("qemu-x86_64")
@@ -74,6 +75,69 @@ fn mind_episodes_replay_bit_for_bit_on_an_instruction_set_without_avx_or_fma() {
                 "{} replayed {how}: {text}",
                 display(&recording)
             );
+        }
+    }
+}
+
+/// Mesa's software rasterisers compile shaders for the CPU they run on. Told to leave out AVX and
+/// FMA (`GALLIUM_OVERRIDE_CPU_CAPS=sse4.1`, what every x86-64 since 2008 has), their images are the
+/// same byte for byte natively and under `qemu -cpu Nehalem`, whose SSE is emulated rather than the
+/// host's: with the sRGB encode the colour target used to do (a fast reciprocal square root whose
+/// last bits follow the CPU), most RGB images differed.
+#[test]
+fn renders_are_byte_identical_on_an_emulated_cpu_with_portable_mesa_code() {
+    let Some(qemu) = qemu() else {
+        return;
+    };
+    let required = std::env::var("HARNESS_RENDER_BACKENDS").ok();
+    let backends = required.clone().unwrap_or_else(|| "gl".to_string());
+    for backend in backends.split(',') {
+        for look in ["rlbench", "legacy"] {
+            let tmp = tempfile::tempdir().unwrap();
+            let render = |mut command: Command, out: &Path| {
+                command
+                    .args([
+                        "render",
+                        "--task",
+                        "close_box",
+                        "--appearance",
+                        look,
+                        "--out",
+                    ])
+                    .arg(out)
+                    .env("WGPU_BACKEND", backend)
+                    .env("GALLIUM_OVERRIDE_CPU_CAPS", "sse4.1")
+                    .env_remove("RUST_LOG")
+                    .output()
+                    .unwrap()
+            };
+            let native = tmp.path().join("native");
+            let output = render(Command::new(harness_bin()), &native);
+            if !output.status.success() && required.is_none() {
+                eprintln!("SKIPPED the cross-CPU render test: no {backend} adapter here");
+                return;
+            }
+            assert!(output.status.success(), "{}", stderr(&output));
+            let emulated = tmp.path().join("emulated");
+            let mut command = Command::new(qemu);
+            command.args(["-cpu", "Nehalem"]).arg(harness_bin());
+            let output = render(command, &emulated);
+            assert!(output.status.success(), "under qemu: {}", stderr(&output));
+            let mut images = 0;
+            for entry in std::fs::read_dir(&native).unwrap() {
+                let path = entry.unwrap().path();
+                if path.extension().is_some_and(|e| e == "png") {
+                    let other = emulated.join(path.file_name().unwrap());
+                    assert!(
+                        std::fs::read(&path).unwrap() == std::fs::read(&other).unwrap(),
+                        "{} ({backend}, {look}) differs natively and under qemu -cpu Nehalem",
+                        display(&path)
+                    );
+                    images += 1;
+                }
+            }
+            // Five cameras, each RGB, depth and segmentation.
+            assert_eq!(images, 15, "{backend}, {look}");
         }
     }
 }

@@ -17,10 +17,13 @@ use super::shadow::ShadowFrustum;
 use crate::sim::convert::pose_from_rapier;
 use crate::sim::World;
 
+/// The sky behind the scene, sRGB-encoded: the colour target holds encoded values (see
+/// `pipelines::RGB_FORMAT`), so the clear is linear (0.62, 0.68, 0.75) encoded, which is what
+/// the sRGB target stored before: bytes 206, 215, 225.
 const BACKGROUND: wgpu::Color = wgpu::Color {
-    r: 0.62,
-    g: 0.68,
-    b: 0.75,
+    r: 206.0 / 255.0,
+    g: 215.0 / 255.0,
+    b: 225.0 / 255.0,
     a: 1.0,
 };
 /// Ambient share of the shading (the scene's `light` gives direction, intensity and colour).

@@ -160,6 +160,21 @@ fn specular(material: u32) -> vec2<f32> {
     }
 }
 
+// The colour target is plain unorm (see `RGB_FORMAT` in pipelines.rs): encoding here, with exactly
+// rounded operations only, instead of by an sRGB target, keeps software rasterisers' images the
+// same on every CPU (theirs uses a fast reciprocal square root whose last bits vary by CPU model).
+fn srgb_encode(linear: vec3<f32>) -> vec3<f32> {
+    let c = clamp(linear, vec3<f32>(0.0), vec3<f32>(1.0));
+    // 1.055 c^(1/2.4) - 0.055 as a least-squares fit in c^(1/2), c^(1/4), c^(1/8) and c: within
+    // 0.05 of a level of the exact curve (the byte differs for 0.2% of values), and square roots
+    // are cheaper than `pow` for a software rasteriser.
+    let s1 = sqrt(c);
+    let s2 = sqrt(s1);
+    let s3 = sqrt(s2);
+    let curve = 0.63259219 * s1 + 0.73972511 * s2 - 0.36232915 * s3 - 0.01655689 * c + 0.00654986;
+    return select(curve, c * 12.92, c <= vec3<f32>(0.0031308));
+}
+
 @fragment
 fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let n = normalize(in.normal);
@@ -170,9 +185,9 @@ fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let ambient = camera.light.w;
     if !MATERIALS {
         let lambert = max(dot(n, -camera.light.xyz), 0.0);
-        // Times an intensity of exactly 1 by default: the legacy image is bit for bit the old one.
+        // Times an intensity of exactly 1 by default, which leaves the legacy image unchanged.
         let legacy = in.color.rgb * (ambient + (1.0 - ambient) * lambert * shadow);
-        return vec4<f32>(legacy * camera.light_color.w, 1.0);
+        return vec4<f32>(srgb_encode(legacy * camera.light_color.w), 1.0);
     }
     let albedo = in.color.rgb * pattern(in.material, in.local);
     let to_eye = normalize(camera.eye.xyz - in.world);
@@ -184,7 +199,7 @@ fn fs_rgb(in: VertexOut) -> @location(0) vec4<f32> {
     let spec = highlight.x * pow(max(dot(facing, half_way), 0.0), highlight.y) * f32(diffuse > 0.0);
     let light = camera.light_color.rgb * camera.light_color.w;
     let lit = albedo * (ambient + (1.0 - ambient) * diffuse * shadow) + spec * shadow;
-    return vec4<f32>(lit * light, 1.0);
+    return vec4<f32>(srgb_encode(lit * light), 1.0);
 }
 
 struct AuxOut {
