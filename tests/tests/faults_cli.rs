@@ -121,12 +121,11 @@ fn interrupt(out: &Path, signal: &str, rows: usize) -> (Option<i32>, String) {
 /// Sends `signal` to `child` once `ready` holds (failing if it does not within `limit`, or if
 /// the child ends first), then waits for the child to end.
 fn signal_when(
-    child: std::process::Child,
+    mut child: std::process::Child,
     signal: &str,
     limit: Duration,
     ready: impl Fn() -> bool,
 ) -> std::process::Output {
-    let mut child = child;
     let began = Instant::now();
     while !ready() {
         assert!(began.elapsed() < limit, "the child never got going");

@@ -11,9 +11,10 @@ pub const CAMERA_UNIFORM_SIZE: u64 = 256;
 pub const CAMERA_STRUCT_SIZE: u64 = 256;
 /// Plain unorm, not `Rgba8UnormSrgb`: the fragment shader encodes sRGB itself (`srgb_encode`).
 /// llvmpipe and lavapipe encode an sRGB target with a fast reciprocal square root, whose last
-/// bits differ between CPU models (and under qemu), so every RGB image depended on the CPU; the
-/// shader's encode uses only exactly rounded arithmetic. With `--msaa` the samples are averaged
-/// encoded, not linear.
+/// bits differ between CPU models (and under qemu), so nearly every RGB image depended on the
+/// CPU; the shader's encode uses only exactly rounded operations (README, Hardening: what still
+/// follows the CPU, and Mesa's switch for that). With `--msaa` the samples are averaged encoded,
+/// not linear.
 pub const RGB_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8Unorm;
 pub const ZBUFFER_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Depth32Float;
 /// Texels per side of the shadow map. Over the about 1 m the casters span (`shadow`'s fit), a

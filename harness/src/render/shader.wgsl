@@ -161,8 +161,9 @@ fn specular(material: u32) -> vec2<f32> {
 }
 
 // The colour target is plain unorm (see `RGB_FORMAT` in pipelines.rs): encoding here, with exactly
-// rounded operations only, instead of by an sRGB target, keeps software rasterisers' images the
-// same on every CPU (theirs uses a fast reciprocal square root whose last bits vary by CPU model).
+// rounded operations only, instead of by an sRGB target takes the encode out of what follows the
+// CPU on a software rasteriser (theirs uses a fast reciprocal square root whose last bits vary
+// by CPU model).
 fn srgb_encode(linear: vec3<f32>) -> vec3<f32> {
     let c = clamp(linear, vec3<f32>(0.0), vec3<f32>(1.0));
     // 1.055 c^(1/2.4) - 0.055 as a least-squares fit in c^(1/2), c^(1/4), c^(1/8) and c: within
