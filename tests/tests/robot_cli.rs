@@ -1,6 +1,6 @@
 //! `harness robot ...` and the top-level CLI, through the real binary.
 
-use e2e::{harness, stderr, stdout};
+use e2e::{harness, harness_bin, stderr, stdout};
 use serde_json::Value;
 
 const READY: &str =
@@ -316,6 +316,41 @@ fn doctor_names_the_adapter_and_times_a_render() {
         report["image"].as_str().unwrap().starts_with("ok"),
         "{report}"
     );
+}
+
+#[test]
+fn doctor_says_whether_software_renders_are_the_same_on_every_cpu() {
+    let report = |caps: Option<&str>| -> Option<Value> {
+        let mut command = std::process::Command::new(harness_bin());
+        command
+            .args(["doctor", "--json"])
+            .env_remove("RUST_LOG")
+            .env_remove("GALLIUM_OVERRIDE_CPU_CAPS")
+            .env_remove("GALLIUM_NOSSE");
+        if let Some(caps) = caps {
+            command.env("GALLIUM_OVERRIDE_CPU_CAPS", caps);
+        }
+        let output = command.output().unwrap();
+        output
+            .status
+            .success()
+            .then(|| serde_json::from_str(&stdout(&output)).unwrap())
+    };
+    let Some(default) = report(None) else {
+        // No adapter here; doctor_names_the_adapter... checks the message (and that CI has one).
+        assert!(std::env::var("HARNESS_RENDER_BACKENDS").is_err());
+        return;
+    };
+    if default["adapter"]["device_type"] != "Cpu" {
+        assert!(default["portable_across_cpus"].is_null(), "{default}");
+        return;
+    }
+    assert_eq!(default["portable_across_cpus"], false, "{default}");
+    assert_eq!(
+        report(Some("sse4.1")).unwrap()["portable_across_cpus"],
+        true
+    );
+    assert_eq!(report(Some("avx")).unwrap()["portable_across_cpus"], false);
 }
 
 #[test]

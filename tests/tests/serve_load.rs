@@ -99,7 +99,8 @@ fn connect(port: u16) -> Result<Socket, String> {
 
 /// One client's requests until `stop`: (latencies in ms, answers checked).
 fn client(port: u16, id: u64, stop: Arc<AtomicBool>, cut_once: bool) -> Vec<f64> {
-    let mut socket = connect(port).unwrap();
+    // The start-up probe's connection may still hold a slot for a moment on a loaded machine.
+    let mut socket = connect_within(port, Duration::from_secs(10));
     let mut latencies = Vec::new();
     let mut cut = cut_once;
     let mut n = 0u64;
@@ -116,16 +117,7 @@ fn client(port: u16, id: u64, stop: Arc<AtomicBool>, cut_once: bool) -> Vec<f64>
             socket.get_mut().write_all(&header).unwrap();
             drop(socket);
             cut = false;
-            let began = Instant::now();
-            socket = loop {
-                match connect(port) {
-                    Ok(s) => break s,
-                    Err(_) if began.elapsed() < Duration::from_secs(10) => {
-                        std::thread::sleep(Duration::from_millis(50))
-                    }
-                    Err(e) => panic!("client {id} could not reconnect: {e}"),
-                }
-            };
+            socket = connect_within(port, Duration::from_secs(10));
             continue;
         }
         let t = Instant::now();

@@ -113,6 +113,20 @@ struct DoctorReport {
     first_render_ms: f64,
     render_ms_median_of_20: f64,
     image: String,
+    /// For a software rasteriser: whether Mesa was told to compile for SSE4.1 or less, so that its
+    /// images are the same on every x86-64 CPU (README, Hardening). None on a GPU.
+    portable_across_cpus: Option<bool>,
+}
+
+/// Whether Mesa's CPU features are capped (`GALLIUM_OVERRIDE_CPU_CAPS` at SSE4.1 or below, or
+/// `GALLIUM_NOSSE`), which makes llvmpipe's and lavapipe's images independent of the CPU model.
+fn mesa_code_is_portable() -> bool {
+    let capped = std::env::var("GALLIUM_OVERRIDE_CPU_CAPS").is_ok_and(|caps| {
+        ["nosse", "sse", "sse2", "sse3", "ssse3", "sse4.1"].contains(&caps.as_str())
+    });
+    let no_sse =
+        std::env::var("GALLIUM_NOSSE").is_ok_and(|v| !matches!(v.as_str(), "" | "0" | "false"));
+    capped || no_sse
 }
 
 pub fn doctor(args: DoctorArgs) -> Result<(), Failure> {
@@ -158,6 +172,7 @@ pub fn doctor(args: DoctorArgs) -> Result<(), Failure> {
         } else {
             format!("suspicious: only {distinct} distinct colours")
         },
+        portable_across_cpus: (renderer.adapter().device_type == "Cpu").then(mesa_code_is_portable),
     };
     if args.json {
         println!(
@@ -177,6 +192,18 @@ pub fn doctor(args: DoctorArgs) -> Result<(), Failure> {
         );
         println!("test render (anchor scene, front camera, 128x128 RGB): first {:.1} ms, then median {:.2} ms of 20", report.first_render_ms, report.render_ms_median_of_20);
         println!("image:    {}", report.image);
+        match report.portable_across_cpus {
+            Some(true) => {
+                println!("images:   independent of the CPU model: Mesa's CPU features are capped at SSE4.1 \
+                 or less (checked against qemu's Nehalem; README, Hardening)")
+            }
+            Some(false) => println!(
+                "images:   may differ in single pixels on another CPU model; \
+                 GALLIUM_OVERRIDE_CPU_CAPS=sse4.1 makes them the same everywhere, at about a \
+                 quarter of the render speed (README, Hardening)"
+            ),
+            None => {}
+        }
     }
     Ok(())
 }
