@@ -320,15 +320,15 @@ fn doctor_names_the_adapter_and_times_a_render() {
 
 #[test]
 fn doctor_says_whether_software_renders_are_the_same_on_every_cpu() {
-    let report = |caps: Option<&str>| -> Option<Value> {
+    let report = |setting: Option<(&str, &str)>| -> Option<Value> {
         let mut command = std::process::Command::new(harness_bin());
         command
             .args(["doctor", "--json"])
             .env_remove("RUST_LOG")
             .env_remove("GALLIUM_OVERRIDE_CPU_CAPS")
             .env_remove("GALLIUM_NOSSE");
-        if let Some(caps) = caps {
-            command.env("GALLIUM_OVERRIDE_CPU_CAPS", caps);
+        if let Some((name, value)) = setting {
+            command.env(name, value);
         }
         let output = command.output().unwrap();
         output
@@ -346,11 +346,20 @@ fn doctor_says_whether_software_renders_are_the_same_on_every_cpu() {
         return;
     }
     assert_eq!(default["portable_across_cpus"], false, "{default}");
-    assert_eq!(
-        report(Some("sse4.1")).unwrap()["portable_across_cpus"],
-        true
-    );
-    assert_eq!(report(Some("avx")).unwrap()["portable_across_cpus"], false);
+    // What Mesa reads: "sse4.1" and GALLIUM_NOSSE=1 cap it (the adapter reports 128-bit
+    // vectors), "avx" and GALLIUM_NOSSE=no do not (256 bits on an AVX2 CPU).
+    for (name, value, portable) in [
+        ("GALLIUM_OVERRIDE_CPU_CAPS", "sse4.1", true),
+        ("GALLIUM_OVERRIDE_CPU_CAPS", "avx", false),
+        ("GALLIUM_NOSSE", "1", true),
+        ("GALLIUM_NOSSE", "no", false),
+    ] {
+        let got = report(Some((name, value))).unwrap();
+        assert_eq!(
+            got["portable_across_cpus"], portable,
+            "{name}={value}: {got}"
+        );
+    }
 }
 
 #[test]

@@ -124,8 +124,13 @@ fn mesa_code_is_portable() -> bool {
     let capped = std::env::var("GALLIUM_OVERRIDE_CPU_CAPS").is_ok_and(|caps| {
         ["nosse", "sse", "sse2", "sse3", "ssse3", "sse4.1"].contains(&caps.as_str())
     });
-    let no_sse =
-        std::env::var("GALLIUM_NOSSE").is_ok_and(|v| !matches!(v.as_str(), "" | "0" | "false"));
+    // Mesa's debug_get_bool_option: these spellings are false, anything else set is true.
+    let no_sse = std::env::var("GALLIUM_NOSSE").is_ok_and(|v| {
+        !matches!(
+            v.as_str(),
+            "" | "0" | "n" | "no" | "f" | "F" | "false" | "FALSE"
+        )
+    });
     capped || no_sse
 }
 
@@ -193,10 +198,10 @@ pub fn doctor(args: DoctorArgs) -> Result<(), Failure> {
         println!("test render (anchor scene, front camera, 128x128 RGB): first {:.1} ms, then median {:.2} ms of 20", report.first_render_ms, report.render_ms_median_of_20);
         println!("image:    {}", report.image);
         match report.portable_across_cpus {
-            Some(true) => {
-                println!("images:   independent of the CPU model: Mesa's CPU features are capped at SSE4.1 \
-                 or less (checked against qemu's Nehalem; README, Hardening)")
-            }
+            Some(true) => println!(
+                "images:   independent of the CPU model: Mesa's CPU features are capped at \
+                 SSE4.1 or less (checked against qemu's Nehalem; README, Hardening)"
+            ),
             Some(false) => println!(
                 "images:   may differ in single pixels on another CPU model; \
                  GALLIUM_OVERRIDE_CPU_CAPS=sse4.1 makes them the same everywhere, at about a \
