@@ -25,7 +25,8 @@ jobs:
             --fps-tolerance 0.6 --out runs/nightly
       # On another CPU model MinD's renders differ in a few single pixels and burn's kernels now
       # and then change an action slightly (no flip measured; README, Hardening). McNemar flags
-      # only a one-sided excess of pass->fail flips.
+      # only a one-sided excess of pass->fail flips. The comparison ends with a `note:` when this
+      # runner's CPU model or adapter differs from the one the baseline records (`made_on`).
       - name: Nightly comparison (shipped MinD tiny)
         if: always()
         run: |

@@ -51,6 +51,9 @@ pub struct Comparison {
     pub fps_tolerance: f64,
     pub tasks: Vec<TaskComparison>,
     pub regression: bool,
+    /// What the caller knows that qualifies the verdict without changing it (`harness nightly`:
+    /// the baseline was made on another CPU or adapter); printed after the table.
+    pub notes: Vec<String>,
 }
 
 /// Policy milliseconds per action below which latency is not compared.
@@ -190,6 +193,7 @@ pub fn compare(
         fps_tolerance: options.fps_tolerance,
         regression: tasks.iter().any(|t| t.verdict == "regression"),
         tasks,
+        notes: Vec::new(),
     })
 }
 
@@ -280,6 +284,12 @@ impl Comparison {
             self.tasks.len(),
             100.0 * self.fps_tolerance
         ));
+        for note in &self.notes {
+            out.push_str(&format!(
+                "{}note: {note}\n",
+                if markdown { "\n" } else { "" }
+            ));
+        }
         out
     }
 }

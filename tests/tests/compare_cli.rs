@@ -161,6 +161,16 @@ fn nightly_reruns_a_baseline_and_writes_the_comparison_and_bmf() {
     assert_eq!(file["format"], "harness-baseline/1");
     assert_eq!(file["episodes"].as_array().unwrap().len(), 5);
     assert_eq!(file["config"]["appearance"], "legacy", "--appearance kept");
+    assert!(
+        file["made_on"]["cpu_model"].is_string(),
+        "{}",
+        file["made_on"]
+    );
+    assert!(
+        file["made_on"]["adapter"].is_null(),
+        "the expert renders nothing: {}",
+        file["made_on"]
+    );
 
     let night = tmp.path().join("night");
     // Outcomes only: the speed check's verdict is tested on fixed figures above, and two
@@ -188,6 +198,11 @@ fn nightly_reruns_a_baseline_and_writes_the_comparison_and_bmf() {
     assert_eq!(
         comparison["tasks"][0]["test"], "mcnemar",
         "same seeds: paired"
+    );
+    assert_eq!(
+        comparison["notes"],
+        serde_json::json!([]),
+        "same machine, nothing rendered"
     );
     let bmf: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(night.join("bmf.json")).unwrap()).unwrap();
@@ -253,6 +268,12 @@ fn the_committed_mind_baseline_is_of_the_shipped_checkpoint() {
     assert!(episodes
         .iter()
         .all(|e| e["checkpoint_hash"] == shipped.as_str()));
+    // What nightly's notes compare against: MinD reads images, so the adapter is recorded.
+    assert!(
+        file["made_on"]["adapter"]["name"].is_string(),
+        "{}",
+        file["made_on"]
+    );
 }
 
 #[test]

@@ -15,6 +15,7 @@ use serde::{Deserialize, Serialize};
 use crate::failure::Failure;
 use crate::run::args::RunArgs;
 use crate::run::config::{PolicySpec, RunConfig};
+use crate::run::output::{Adapter, RunFile};
 use crate::run::Evaluation;
 
 pub const BASELINE_FORMAT: &str = "harness-baseline/1";
@@ -27,7 +28,76 @@ pub struct Baseline {
     pub produced_by: String,
     pub git_commit: String,
     pub config: RunConfig,
+    /// The CPU and the renderer's adapter it was made on (absent in baselines written before
+    /// 2026-12-23): nightly notes where this run's differ.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub made_on: Option<MadeOn>,
     pub episodes: Vec<EpisodeRecord>,
+}
+
+/// What, beyond the settings, can change the outcomes of a policy that reads images: the CPU
+/// (MinD's CPU kernels and a software rasteriser's code follow it) and the adapter that renders.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MadeOn {
+    pub cpu_model: String,
+    /// `None` when the run rendered nothing (the expert's).
+    pub adapter: Option<Adapter>,
+}
+
+impl MadeOn {
+    fn of(run: &RunFile) -> MadeOn {
+        MadeOn {
+            cpu_model: run.machine.cpu_model.clone(),
+            adapter: run.adapter.clone(),
+        }
+    }
+}
+
+/// Where this run and the baseline were made differently in a way that can change an
+/// image-reading policy's outcomes without any regression (README, Hardening: determinism across
+/// CPUs). The verdict stands; these qualify it.
+pub fn setting_notes(baseline: Option<&MadeOn>, now: &MadeOn, mind_on_cpu: bool) -> Vec<String> {
+    let mut notes = Vec::new();
+    let Some(base) = baseline else {
+        if now.adapter.is_some() || mind_on_cpu {
+            notes.push(
+                "the baseline does not record the CPU and adapter it was made on (written before \
+                 they were recorded); `harness nightly --update` records them"
+                    .to_string(),
+            );
+        }
+        return notes;
+    };
+    let other_cpu = base.cpu_model != now.cpu_model;
+    let describe = |a: &Adapter| format!("{} ({}, {})", a.name, a.backend, a.driver);
+    if let (Some(b), Some(n)) = (&base.adapter, &now.adapter) {
+        let capped = |a: &Adapter| a.portable_across_cpus == Some(true);
+        if (&b.name, &b.backend, &b.driver) != (&n.name, &n.backend, &n.driver) {
+            notes.push(format!(
+                "this run rendered on {}, the baseline on {}: the images differ, so a policy \
+                 that reads them can change outcomes without a regression",
+                describe(n),
+                describe(b)
+            ));
+        } else if other_cpu && n.device_type == "Cpu" && !(capped(b) && capped(n)) {
+            notes.push(format!(
+                "the baseline was rendered on {:?}, this run on {:?}, by a software adapter \
+                 whose code follows the CPU: single pixels can differ by a level; with \
+                 GALLIUM_OVERRIDE_CPU_CAPS=sse4.1 set for both the baseline and the nightly, \
+                 they render the same on any x86-64 CPU",
+                base.cpu_model, now.cpu_model
+            ));
+        }
+    }
+    if mind_on_cpu && other_cpu {
+        notes.push(format!(
+            "the baseline was made on {:?}, this run on {:?}: MinD's CPU kernels pick their \
+             vector code at run time, so an action can differ in the fourth decimal (in the \
+             episodes measured, no outcome changed)",
+            base.cpu_model, now.cpu_model
+        ));
+    }
+    notes
 }
 
 #[derive(Debug, Args)]
@@ -211,6 +281,7 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
         let new = Baseline {
             format: BASELINE_FORMAT.into(),
             produced_by: format!("{} (on {})", command.join(" "), file.machine.cpu_model),
+            made_on: Some(MadeOn::of(&file)),
             git_commit: file.git_commit,
             config: file.config,
             episodes: {
@@ -231,7 +302,7 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
         .into_iter()
         .filter(|e| tasks.contains(&e.task))
         .collect();
-    let comparison = compare(
+    let mut comparison = compare(
         &base,
         &current,
         CompareOptions {
@@ -240,6 +311,13 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
         },
     )
     .map_err(|e| Failure::Input(format!("{} vs the new run: {e}", args.baseline.display())))?;
+    let mind_on_cpu = matches!(&baseline.config.policy,
+        PolicySpec::Mind(spec) if spec.device == mind::device::MindDevice::Cpu);
+    comparison.notes = setting_notes(
+        baseline.made_on.as_ref(),
+        &MadeOn::of(&crate::run::output::load(&out)?),
+        mind_on_cpu,
+    );
     write(
         &out.join("comparison.json"),
         &(serde_json::to_string_pretty(&comparison).expect("serialisable") + "\n"),
@@ -248,4 +326,70 @@ pub fn nightly(args: NightlyArgs) -> Result<bool, Failure> {
     write(&out.join("comparison.md"), &markdown)?;
     print!("{markdown}");
     Ok(comparison.regression)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn made_on(cpu: &str, adapter: Option<(&str, Option<bool>)>) -> MadeOn {
+        MadeOn {
+            cpu_model: cpu.into(),
+            adapter: adapter.map(|(name, portable)| Adapter {
+                name: name.into(),
+                backend: "Gl".into(),
+                device_type: if name == "H100" { "DiscreteGpu" } else { "Cpu" }.into(),
+                driver: "Mesa 22.3.6".into(),
+                portable_across_cpus: portable,
+            }),
+        }
+    }
+
+    #[test]
+    fn notes_say_what_differs_from_where_the_baseline_was_made() {
+        let llvmpipe = Some(("llvmpipe", Some(false)));
+        let here = made_on("AMD EPYC", llvmpipe);
+        assert!(setting_notes(Some(&here), &here, true).is_empty());
+        // The expert renders nothing: another CPU changes none of its outcomes.
+        let expert = made_on("AMD EPYC", None);
+        assert!(setting_notes(Some(&expert), &made_on("Intel Xeon", None), false).is_empty());
+        assert!(setting_notes(None, &expert, false).is_empty());
+
+        let unrecorded = setting_notes(None, &here, true);
+        assert_eq!(unrecorded.len(), 1);
+        assert!(unrecorded[0].contains("--update"), "{unrecorded:?}");
+
+        let gpu = setting_notes(
+            Some(&here),
+            &made_on("AMD EPYC", Some(("H100", None))),
+            false,
+        );
+        assert_eq!(gpu.len(), 1);
+        assert!(
+            gpu[0].contains("H100") && gpu[0].contains("llvmpipe"),
+            "{gpu:?}"
+        );
+
+        let other_cpu = made_on("Intel Xeon", llvmpipe);
+        let notes = setting_notes(Some(&here), &other_cpu, true);
+        assert_eq!(notes.len(), 2, "{notes:?}");
+        assert!(notes[0].contains("GALLIUM_OVERRIDE_CPU_CAPS"), "{notes:?}");
+        assert!(notes[1].contains("MinD"), "{notes:?}");
+
+        // Mesa capped on both sides: the renders do not follow the CPU, MinD's kernels still do.
+        let capped = Some(("llvmpipe", Some(true)));
+        let notes = setting_notes(
+            Some(&made_on("AMD EPYC", capped)),
+            &made_on("Intel Xeon", capped),
+            true,
+        );
+        assert_eq!(notes.len(), 1, "{notes:?}");
+        assert!(notes[0].contains("MinD"), "{notes:?}");
+        assert!(setting_notes(
+            Some(&made_on("AMD EPYC", capped)),
+            &made_on("Intel Xeon", capped),
+            false
+        )
+        .is_empty());
+    }
 }

@@ -118,22 +118,6 @@ struct DoctorReport {
     portable_across_cpus: Option<bool>,
 }
 
-/// Whether Mesa's CPU features are capped (`GALLIUM_OVERRIDE_CPU_CAPS` at SSE4.1 or below, or
-/// `GALLIUM_NOSSE`), which makes llvmpipe's and lavapipe's images independent of the CPU model.
-fn mesa_code_is_portable() -> bool {
-    let capped = std::env::var("GALLIUM_OVERRIDE_CPU_CAPS").is_ok_and(|caps| {
-        ["nosse", "sse", "sse2", "sse3", "ssse3", "sse4.1"].contains(&caps.as_str())
-    });
-    // Mesa's debug_get_bool_option: these spellings are false, anything else set is true.
-    let no_sse = std::env::var("GALLIUM_NOSSE").is_ok_and(|v| {
-        !matches!(
-            v.as_str(),
-            "" | "0" | "n" | "no" | "f" | "F" | "false" | "FALSE"
-        )
-    });
-    capped || no_sse
-}
-
 pub fn doctor(args: DoctorArgs) -> Result<(), Failure> {
     let gpu = render::gpu::open(None).map_err(|e| Failure::Negative(e.to_string()))?;
     let world = World::new(&scenes::anchor_scene(), SimConfig::default())
@@ -177,7 +161,8 @@ pub fn doctor(args: DoctorArgs) -> Result<(), Failure> {
         } else {
             format!("suspicious: only {distinct} distinct colours")
         },
-        portable_across_cpus: (renderer.adapter().device_type == "Cpu").then(mesa_code_is_portable),
+        portable_across_cpus: (renderer.adapter().device_type == "Cpu")
+            .then(render::gpu::mesa_code_is_portable),
     };
     if args.json {
         println!(

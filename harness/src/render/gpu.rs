@@ -103,3 +103,19 @@ pub fn open(requested: Option<wgpu::Backends>) -> Result<Gpu, RenderError> {
         adapter: report,
     })
 }
+
+/// Whether Mesa's CPU features are capped (`GALLIUM_OVERRIDE_CPU_CAPS` at SSE4.1 or below, or
+/// `GALLIUM_NOSSE`), which makes llvmpipe's and lavapipe's images independent of the CPU model.
+pub fn mesa_code_is_portable() -> bool {
+    let capped = std::env::var("GALLIUM_OVERRIDE_CPU_CAPS").is_ok_and(|caps| {
+        ["nosse", "sse", "sse2", "sse3", "ssse3", "sse4.1"].contains(&caps.as_str())
+    });
+    // Mesa's debug_get_bool_option: these spellings are false, anything else set is true.
+    let no_sse = std::env::var("GALLIUM_NOSSE").is_ok_and(|v| {
+        !matches!(
+            v.as_str(),
+            "" | "0" | "n" | "no" | "f" | "F" | "false" | "FALSE"
+        )
+    });
+    capped || no_sse
+}

@@ -124,6 +124,30 @@ fn convert<V: Into<[f32; 3]>>(
     (points.into_iter().map(Into::into).collect(), triangles)
 }
 
+/// `triangles` (three vertices each) as distinct vertices and the index list that draws the same
+/// triangles in the same order. A software rasteriser shades each distinct vertex of an indexed
+/// draw once (within its batch) instead of once per corner, and the images stay byte for byte the
+/// same: every corner gets the vertex it had.
+pub fn indexed(triangles: &[Vertex]) -> (Vec<Vertex>, Vec<u32>) {
+    let mut distinct: Vec<Vertex> = Vec::new();
+    let mut seen: std::collections::HashMap<[u32; 10], u32> = std::collections::HashMap::new();
+    let indices = triangles
+        .iter()
+        .map(|v| {
+            let [px, py, pz] = v.position.map(f32::to_bits);
+            let [nx, ny, nz] = v.normal.map(f32::to_bits);
+            let key = [
+                px, py, pz, nx, ny, nz, v.color, v.body, v.segment, v.material,
+            ];
+            *seen.entry(key).or_insert_with(|| {
+                distinct.push(*v);
+                distinct.len() as u32 - 1
+            })
+        })
+        .collect();
+    (distinct, indices)
+}
+
 pub fn vertex_bytes(vertices: &[Vertex]) -> Vec<u8> {
     let mut bytes = Vec::with_capacity(vertices.len() * VERTEX_SIZE as usize);
     for v in vertices {
@@ -135,4 +159,55 @@ pub fn vertex_bytes(vertices: &[Vertex]) -> Vec<u8> {
         }
     }
     bytes
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn corners(shape: SharedShape, body: u32) -> Vec<Vertex> {
+        let mut out = Vec::new();
+        let local = Isometry3::translation(0.1, 0.0, 0.0);
+        let color = [0.2, 0.4, 0.6, 1.0];
+        tessellate(
+            &shape,
+            &local,
+            color,
+            tasks::Material::Plastic,
+            body,
+            3,
+            &mut out,
+        );
+        out
+    }
+
+    #[test]
+    fn indexed_triangles_are_the_listed_ones_with_equal_vertices_shared() {
+        let mut list = corners(SharedShape::cuboid(0.1, 0.2, 0.3), 0);
+        list.extend(corners(SharedShape::cylinder(0.1, 0.05), 0));
+        // The same box on another body shares nothing with the first.
+        list.extend(corners(SharedShape::cuboid(0.1, 0.2, 0.3), 1));
+        let (distinct, indices) = indexed(&list);
+        assert_eq!(indices.len(), list.len());
+        for (corner, &i) in list.iter().zip(&indices) {
+            assert_eq!(distinct[i as usize], *corner);
+        }
+        // Shared only when equal bit for bit: a normal's 0.0 and -0.0 stay apart, since the
+        // vertex stage could carry the sign into its output and the images must not change.
+        let bits = |v: &Vertex| (v.position.map(f32::to_bits), v.normal.map(f32::to_bits));
+        for (k, a) in distinct.iter().enumerate() {
+            assert!(distinct[k + 1..]
+                .iter()
+                .all(|b| bits(b) != bits(a) || b.body != a.body));
+        }
+        assert!(
+            distinct.len() < list.len(),
+            "{} of {}",
+            distinct.len(),
+            list.len()
+        );
+        let first_box = indexed(&list[..36]).0;
+        let second_box = &distinct[distinct.len() - first_box.len()..];
+        assert!(second_box.iter().all(|v| v.body == 1));
+    }
 }

@@ -70,11 +70,19 @@ pub struct CameraRequest {
     pub height: u32,
 }
 
+/// The loaded scene's triangles: its distinct vertices and three indices per triangle.
+#[derive(Clone)]
+struct SceneBuffers {
+    vertices: wgpu::Buffer,
+    indices: wgpu::Buffer,
+}
+
 pub struct Renderer {
     gpu: Gpu,
     options: RenderOptions,
     pipelines: Pipelines,
-    vertex_buffer: Option<wgpu::Buffer>,
+    geometry: Option<SceneBuffers>,
+    /// Corners (indices) drawn by a camera pass.
     vertex_count: u32,
     /// With shadows, the vertices that cast them, between the scene's that do not (the table) and
     /// the decor's (the room and the table's legs): what only receives shadows is left out of the
@@ -109,7 +117,7 @@ impl Renderer {
             gpu,
             options,
             pipelines,
-            vertex_buffer: None,
+            geometry: None,
             vertex_count: 0,
             shadow_casters: 0..0,
             body_slots: Vec::new(),
@@ -203,15 +211,32 @@ impl Renderer {
             slots = slots.len(),
             "scene tessellated for rendering"
         );
-        let bytes = mesh::vertex_bytes(&vertices);
-        let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
-            label: Some("vertices"),
-            size: bytes.len().max(4) as u64,
-            usage: wgpu::BufferUsages::VERTEX | wgpu::BufferUsages::COPY_DST,
-            mapped_at_creation: false,
+        // Indices number the corners as `vertices` does, so the caster range holds for both.
+        let (distinct, indices) = mesh::indexed(&vertices);
+        tracing::debug!(
+            corners = indices.len(),
+            distinct_vertices = distinct.len(),
+            "vertices shared between triangles"
+        );
+        let buffer = |label, bytes: &[u8], usage| {
+            let buffer = self.gpu.device.create_buffer(&wgpu::BufferDescriptor {
+                label: Some(label),
+                size: bytes.len().max(4) as u64,
+                usage: usage | wgpu::BufferUsages::COPY_DST,
+                mapped_at_creation: false,
+            });
+            self.gpu.queue.write_buffer(&buffer, 0, bytes);
+            buffer
+        };
+        let index_bytes: Vec<u8> = indices.iter().flat_map(|i| i.to_le_bytes()).collect();
+        self.geometry = Some(SceneBuffers {
+            vertices: buffer(
+                "vertices",
+                &mesh::vertex_bytes(&distinct),
+                wgpu::BufferUsages::VERTEX,
+            ),
+            indices: buffer("indices", &index_bytes, wgpu::BufferUsages::INDEX),
         });
-        self.gpu.queue.write_buffer(&buffer, 0, &bytes);
-        self.vertex_buffer = Some(buffer);
         self.vertex_count = vertices.len() as u32;
         self.shadow_casters = shadow_casters.clone();
         self.body_slots = slots;
@@ -241,8 +266,8 @@ impl Renderer {
                 "at most {MAX_CAMERAS} cameras per render"
             )));
         }
-        let vertex_buffer = self
-            .vertex_buffer
+        let geometry = self
+            .geometry
             .clone()
             .ok_or_else(|| RenderError::Input("no world loaded".into()))?;
         let views = camera_views(world, requests, self.options.appearance)?;
@@ -259,10 +284,10 @@ impl Renderer {
         }
         if self.options.shadows && outputs.rgb {
             self.upload_uniform(MAX_CAMERAS, &self.light_view_proj, &Matrix4::identity());
-            self.shadow_pass(&mut encoder, &vertex_buffer);
+            self.shadow_pass(&mut encoder, &geometry);
         }
         for (slot, view) in views.iter().enumerate() {
-            self.encode_camera(&mut encoder, slot, view, outputs, &vertex_buffer);
+            self.encode_camera(&mut encoder, slot, view, outputs, &geometry);
         }
         self.gpu.queue.submit([encoder.finish()]);
         let wanted = [outputs.rgb, outputs.depth, outputs.segmentation];
@@ -288,7 +313,7 @@ impl Renderer {
         slot: usize,
         view: &CameraView,
         outputs: Outputs,
-        vertex_buffer: &wgpu::Buffer,
+        geometry: &SceneBuffers,
     ) {
         let samples = msaa_samples(self.options);
         self.upload_uniform(
@@ -323,7 +348,7 @@ impl Renderer {
                 &zbuffer,
                 &self.pipelines.rgb,
                 slot,
-                vertex_buffer,
+                geometry,
             );
         }
         if outputs.depth || outputs.segmentation {
@@ -350,7 +375,7 @@ impl Renderer {
                 &zbuffer,
                 &self.pipelines.aux,
                 slot,
-                vertex_buffer,
+                geometry,
             );
         }
         copy_to_readback(encoder, t, outputs, width, height);
@@ -414,7 +439,7 @@ impl Renderer {
         zbuffer: &wgpu::TextureView,
         pipeline: &wgpu::RenderPipeline,
         slot: usize,
-        vertices: &wgpu::Buffer,
+        geometry: &SceneBuffers,
     ) {
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("camera"),
@@ -428,13 +453,13 @@ impl Renderer {
             &mut pass,
             pipeline,
             slot,
-            vertices,
+            geometry,
             &self.pipelines.shadow_bind_group,
             0..self.vertex_count,
         );
     }
 
-    fn shadow_pass(&self, encoder: &mut wgpu::CommandEncoder, vertices: &wgpu::Buffer) {
+    fn shadow_pass(&self, encoder: &mut wgpu::CommandEncoder, geometry: &SceneBuffers) {
         let view = self.pipelines.shadow_map.create_view(&Default::default());
         let mut pass = encoder.begin_render_pass(&wgpu::RenderPassDescriptor {
             label: Some("shadow map"),
@@ -455,7 +480,7 @@ impl Renderer {
             &mut pass,
             &self.pipelines.shadow,
             MAX_CAMERAS,
-            vertices,
+            geometry,
             &self.pipelines.no_shadow_bind_group,
             self.shadow_casters.clone(),
         );
@@ -466,9 +491,9 @@ impl Renderer {
         pass: &mut wgpu::RenderPass<'_>,
         pipeline: &wgpu::RenderPipeline,
         slot: usize,
-        vertices: &wgpu::Buffer,
+        geometry: &SceneBuffers,
         shadow: &wgpu::BindGroup,
-        vertices_drawn: std::ops::Range<u32>,
+        corners_drawn: std::ops::Range<u32>,
     ) {
         pass.set_pipeline(pipeline);
         pass.set_bind_group(
@@ -478,8 +503,9 @@ impl Renderer {
         );
         pass.set_bind_group(1, &self.pipelines.bodies_bind_group, &[]);
         pass.set_bind_group(2, shadow, &[]);
-        pass.set_vertex_buffer(0, vertices.slice(..));
-        pass.draw(vertices_drawn, 0..1);
+        pass.set_vertex_buffer(0, geometry.vertices.slice(..));
+        pass.set_index_buffer(geometry.indices.slice(..), wgpu::IndexFormat::Uint32);
+        pass.draw_indexed(corners_drawn, 0, 0..1);
     }
 
     /// Each body slot's pose now; `None` for a mark cell that has been removed.

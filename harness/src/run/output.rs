@@ -42,6 +42,11 @@ pub struct Adapter {
     pub backend: String,
     pub device_type: String,
     pub driver: String,
+    /// For a software adapter: whether its code is the same on every x86-64 CPU (Mesa's CPU
+    /// features capped; `harness doctor` says how), so its images do not depend on the CPU
+    /// model. Absent for a GPU and in runs written before it was recorded.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub portable_across_cpus: Option<bool>,
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

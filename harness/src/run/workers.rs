@@ -93,6 +93,8 @@ pub fn probe_renderer(rendering: bool) -> Result<Option<Adapter>, Failure> {
         backend: a.backend.clone(),
         device_type: a.device_type.clone(),
         driver: format!("{} {}", a.driver, a.driver_info).trim().to_string(),
+        portable_across_cpus: (a.device_type == "Cpu")
+            .then(crate::render::gpu::mesa_code_is_portable),
     }))
 }
 
