@@ -82,8 +82,8 @@ pub struct Renderer {
     options: RenderOptions,
     pipelines: Pipelines,
     geometry: Option<SceneBuffers>,
-    /// Corners (indices) drawn by a camera pass.
-    vertex_count: u32,
+    /// Corners (three per triangle, each an index) a camera pass draws.
+    corner_count: u32,
     /// With shadows, the vertices that cast them, between the scene's that do not (the table) and
     /// the decor's (the room and the table's legs): what only receives shadows is left out of the
     /// shadow pass, which saves most of its fill on a software rasteriser.
@@ -118,7 +118,7 @@ impl Renderer {
             options,
             pipelines,
             geometry: None,
-            vertex_count: 0,
+            corner_count: 0,
             shadow_casters: 0..0,
             body_slots: Vec::new(),
             labels: Vec::new(),
@@ -237,7 +237,7 @@ impl Renderer {
             ),
             indices: buffer("indices", &index_bytes, wgpu::BufferUsages::INDEX),
         });
-        self.vertex_count = vertices.len() as u32;
+        self.corner_count = vertices.len() as u32;
         self.shadow_casters = shadow_casters.clone();
         self.body_slots = slots;
         labels.sort();
@@ -455,7 +455,7 @@ impl Renderer {
             slot,
             geometry,
             &self.pipelines.shadow_bind_group,
-            0..self.vertex_count,
+            0..self.corner_count,
         );
     }
 
