@@ -9,5 +9,5 @@ venv=${HARNESS_PYTHON_VENV:-${TMPDIR:-/tmp}/harness-python-venv}
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
 "$venv/bin/python" -m pip install --quiet --disable-pip-version-check \
   "maturin==1.9.6" "gymnasium==1.2.2" "numpy<2" "pytest==9.2.0"
-VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" maturin develop --quiet --profile dev --locked
+VIRTUAL_ENV="$venv" PATH="$venv/bin:$PATH" maturin develop --quiet --profile dev --locked --features python,wgpu,lerobot
 "$venv/bin/python" -m pytest -q tests "$@"

@@ -52,6 +52,18 @@ impl Failure {
     }
 }
 
+impl Failure {
+    /// `what` needs cargo feature `feature`, which this build was made without (see the README's
+    /// features table).
+    pub fn not_built(what: &str, feature: &str) -> Failure {
+        Failure::Input(format!(
+            "{what}: this harness was built without cargo feature `{feature}`; rebuild with \
+             `cargo build --release -p harness --features {feature}` (or run it with `cargo run \
+             --release -p harness --features {feature} -- ...`)"
+        ))
+    }
+}
+
 /// Turns any error about the user's input into [`Failure::Input`].
 pub fn input<E: fmt::Display>(err: E) -> Failure {
     Failure::Input(err.to_string())

@@ -2,11 +2,9 @@
 //! training ACT, Diffusion Policy, SmolVLA or pi0 on the harness's tasks). The writer is
 //! `lerobot_format`.
 
-use std::io::IsTerminal;
 use std::path::PathBuf;
 
 use clap::{Args, ValueEnum};
-use lerobot_format::{ExportOptions, Version, Video};
 
 use crate::failure::Failure;
 
@@ -74,6 +72,20 @@ pub struct ExportArgs {
 }
 
 pub fn export(args: ExportArgs) -> Result<(), Failure> {
+    #[cfg(feature = "lerobot")]
+    return write(args);
+    #[cfg(not(feature = "lerobot"))]
+    {
+        let _ = args;
+        Err(Failure::not_built("harness export", "lerobot"))
+    }
+}
+
+#[cfg(feature = "lerobot")]
+fn write(args: ExportArgs) -> Result<(), Failure> {
+    use lerobot_format::{ExportOptions, Version, Video};
+    use std::io::IsTerminal;
+
     let Format::Lerobot = args.format;
     let action_mode = match &args.action_mode {
         None => None,

@@ -11,7 +11,9 @@ use crate::failure::Failure;
 pub fn train(mut args: TrainArgs) -> Result<(), Failure> {
     let count = args.data.len();
     for (i, dir) in args.data.iter_mut().enumerate() {
-        if lerobot_format::is_lerobot_dataset(dir) {
+        // The same test as `lerobot_format::is_lerobot_dataset`, so that a build without the
+        // feature can say what is missing instead of calling the dataset malformed.
+        if dir.join("meta/info.json").is_file() {
             let name = match count {
                 1 => PathBuf::from("lerobot-import"),
                 _ => PathBuf::from(format!("lerobot-import-{i}")),
@@ -25,8 +27,18 @@ pub fn train(mut args: TrainArgs) -> Result<(), Failure> {
     })
 }
 
+#[cfg(feature = "lerobot")]
 const STAMP: &str = "imported-from.json";
 
+#[cfg(not(feature = "lerobot"))]
+fn import(src: &Path, _dst: &Path) -> Result<PathBuf, Failure> {
+    Err(Failure::not_built(
+        &format!("--data {} (a LeRobot dataset)", src.display()),
+        "lerobot",
+    ))
+}
+
+#[cfg(feature = "lerobot")]
 fn import(src: &Path, dst: &Path) -> Result<PathBuf, Failure> {
     let info_path = src.join("meta/info.json");
     let info = std::fs::read_to_string(&info_path)

@@ -9,8 +9,7 @@ use harness::sim::{SimConfig, World};
 use nalgebra::{Point3, Vector3};
 use tasks::{Body, BodyKind};
 
-mod common;
-use common::{backends, compare, golden_path, open_with};
+use crate::common::{backends, compare, golden_path, open_with};
 
 const SIZE: u32 = 128;
 

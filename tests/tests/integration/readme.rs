@@ -34,7 +34,15 @@ fn readme_mind_examples_run() {
     let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
     let examples: Vec<&str> = readme
         .lines()
-        .filter_map(|l| l.trim().strip_prefix("cargo run --release -p harness -- "))
+        .filter_map(|l| {
+            // The binary under test has every opt-in feature these examples ask for.
+            let rest = l.trim().strip_prefix("cargo run --release -p harness ")?;
+            let rest = match rest.strip_prefix("--features ") {
+                Some(features) => features.split_once(' ')?.1,
+                None => rest,
+            };
+            rest.strip_prefix("-- ")
+        })
         .map(|l| l.split(" #").next().unwrap().trim())
         // `serve` runs until stopped (tested in remote_cli.rs); `--checkpoint DIR` examples need
         // a training run first (the shipped checkpoint, the default, is run).
@@ -68,7 +76,7 @@ fn readme_mind_examples_run() {
         if example.contains("--device wgpu") && std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none()
         {
             // On CI's software rasteriser every candidate kernel that burn's autotuner times
-            // costs seconds; the example's point is that it runs, and policy/mind/tests/device.rs
+            // costs seconds; the example's point is that it runs, and policy/mind/tests/integration/device.rs
             // checks what wgpu computes.
             command.env("CUBECL_AUTOTUNE_LEVEL", "minimal");
         }

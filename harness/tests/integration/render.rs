@@ -16,8 +16,7 @@ use tasks::{Body, BodyKind, CameraSpec, Geometry, Shape, WorldView};
 
 const SIZE: u32 = 128;
 
-mod common;
-use common::{backends, compare, golden_path, open, open_with};
+use crate::common::{backends, compare, golden_path, open, open_with};
 
 fn render_one(renderer: &mut Renderer, world: &World, camera: &str, outputs: Outputs) -> Frame {
     renderer.load(world).unwrap();
