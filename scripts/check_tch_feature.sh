@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # MinD's `tch` feature (`--device libtorch`: burn's LibTorch backend, PyTorch's CPU kernels) builds
-# against PyTorch 2.9.0 and agrees with the CPU: the agreement tests of policy/mind/tests/integration/device.rs
+# against PyTorch 2.9.0 and agrees with the CPU: the agreement tests of policy/mind/tests/mind_integration/device.rs
 # (every network's output, two AdamW steps, and two trainings from one seed giving the same bits).
 #
 #   scripts/check_tch_feature.sh [VENV=/tmp/torchenv]
@@ -17,4 +17,4 @@ venv=${1:-/tmp/torchenv}
   "$venv/bin/pip" install --quiet --disable-pip-version-check "torch==2.9.0"
 lib=$("$venv/bin/python" -c 'import os, torch; print(os.path.join(os.path.dirname(torch.__file__), "lib"))' 2>/dev/null)
 export VIRTUAL_ENV=$venv PATH=$venv/bin:$PATH LIBTORCH_USE_PYTORCH=1 LD_LIBRARY_PATH=$lib${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}
-cargo test --workspace --locked --features harness/tch --test integration libtorch -- --nocapture
+cargo test --workspace --locked --features harness/tch --test mind_integration libtorch -- --nocapture

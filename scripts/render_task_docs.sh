@@ -2,7 +2,7 @@
 # The renders in docs/tasks/: every task's (and every named variation's) seed-0 episode through
 # each of its cameras, in the default look (`--appearance rlbench`). The wiped-board sequence
 # (wipe_whiteboard_{start,half,end}.png) comes from the render test instead, which drives the
-# expert: `UPDATE_GOLDEN=1 cargo test --workspace --test integration wiped_marks`.
+# expert: `UPDATE_GOLDEN=1 cargo test --workspace --test harness_integration wiped_marks`.
 #   scripts/render_task_docs.sh HARNESS_BIN [PYTHON]
 set -euo pipefail
 H=$1; PY=${2:-python3}

@@ -68,3 +68,20 @@ impl Failure {
 pub fn input<E: fmt::Display>(err: E) -> Failure {
     Failure::Input(err.to_string())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::Failure;
+
+    #[test]
+    fn a_missing_feature_is_an_input_error_that_names_it_and_the_rebuild() {
+        let failure = Failure::not_built("harness export", "lerobot");
+        assert_eq!(failure.exit_code(), 2);
+        let message = failure.to_string();
+        assert!(message.starts_with("harness export: "), "{message}");
+        assert!(
+            message.contains("cargo build --release -p harness --features lerobot"),
+            "{message}"
+        );
+    }
+}

@@ -1,4 +1,4 @@
-//! Helpers for the end-to-end tests in `tests/tests/integration/`: run the real `harness` binary.
+//! Helpers for the end-to-end tests in `tests/tests/e2e_integration/`: run the real `harness` binary.
 
 use std::path::PathBuf;
 use std::process::{Command, Output};

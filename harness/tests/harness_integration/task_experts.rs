@@ -110,7 +110,7 @@ fn the_expert_refuses_modes_it_cannot_act_in() {
 }
 
 /// Not part of the default run (about 20 s more): the other real-world tasks in the `physical` grasp
-/// mode, for the README's table. `cargo test --release -p harness --test integration task_experts -- --ignored`.
+/// mode, for the README's table. `cargo test --release -p harness --test harness_integration task_experts -- --ignored`.
 #[test]
 #[ignore]
 fn unplug_and_wipe_are_solved_with_a_physical_grasp() {

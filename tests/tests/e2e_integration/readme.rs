@@ -28,11 +28,9 @@ fn readme_robot_examples_run() {
     }
 }
 
-#[test]
-fn readme_mind_examples_run() {
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
-    let readme = std::fs::read_to_string(format!("{root}/README.md")).unwrap();
-    let examples: Vec<&str> = readme
+/// The README's `cargo run --release -p harness [--features F] -- ...` examples that run MinD.
+fn mind_examples(readme: &str) -> Vec<&str> {
+    readme
         .lines()
         .filter_map(|l| {
             // The binary under test has every opt-in feature these examples ask for.
@@ -49,8 +47,48 @@ fn readme_mind_examples_run() {
         .filter(|l| {
             l.contains("--policy mind") && !l.contains("--checkpoint") && !l.starts_with("serve")
         })
+        .collect()
+}
+
+const ROOT: &str = concat!(env!("CARGO_MANIFEST_DIR"), "/..");
+
+#[test]
+fn readme_mind_examples_run() {
+    let readme = std::fs::read_to_string(format!("{ROOT}/README.md")).unwrap();
+    let examples: Vec<&str> = mind_examples(&readme)
+        .into_iter()
+        .filter(|l| !l.contains("--device wgpu"))
         .collect();
     assert!(examples.len() >= 3, "the README lost its MinD examples");
+    run_examples(&examples, ROOT);
+}
+
+/// The `--device wgpu` examples, in a test of their own so that they run beside the others: on
+/// CI's software rasteriser burn's autotuner timing each new kernel is most of their time, so
+/// they run in a folder whose `cubecl.toml` asks it to time each candidate once (their point is
+/// that they run; policy/mind/tests/mind_integration/device.rs checks what wgpu computes).
+#[test]
+fn readme_wgpu_examples_run() {
+    let readme = std::fs::read_to_string(format!("{ROOT}/README.md")).unwrap();
+    let examples: Vec<&str> = mind_examples(&readme)
+        .into_iter()
+        .filter(|l| l.contains("--device wgpu"))
+        .collect();
+    assert!(
+        !examples.is_empty(),
+        "the README lost its --device wgpu example"
+    );
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("cubecl.toml"),
+        "[autotune]\nlevel = \"minimal\"\n\n[autotune.bench]\nmin_samples = 1\nmax_samples = 1\n",
+    )
+    .unwrap();
+    run_examples(&examples, dir.path().to_str().unwrap());
+}
+
+/// Runs each example shortened (one trial of a few steps, or one call of a benchmark) from `cwd`.
+fn run_examples(examples: &[&str], cwd: &str) {
     let tmp = tempfile::tempdir().unwrap();
     for (i, example) in examples.iter().enumerate() {
         let mut args: Vec<String> = Vec::new();
@@ -72,14 +110,7 @@ fn readme_mind_examples_run() {
             args.push(out.to_str().unwrap().to_string());
         }
         let mut command = Command::new(harness_bin());
-        command.args(&args).current_dir(root);
-        if example.contains("--device wgpu") && std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none()
-        {
-            // On CI's software rasteriser every candidate kernel that burn's autotuner times
-            // costs seconds; the example's point is that it runs, and policy/mind/tests/integration/device.rs
-            // checks what wgpu computes.
-            command.env("CUBECL_AUTOTUNE_LEVEL", "minimal");
-        }
+        command.args(&args).current_dir(cwd);
         let output = command.output().unwrap();
         assert!(
             output.status.success(),

@@ -48,8 +48,14 @@ fn wgpu() -> Option<Device> {
     }
 }
 
+/// The tiny preset at a quarter of its pixels and with three DDIM steps: the same networks, layers
+/// and kernels, in a fraction of the time on CI's software rasteriser, where each kernel's work
+/// and burn's autotuning of it are most of the test's time.
 fn tiny() -> MindConfig {
-    MindConfig::preset("tiny", ActionMode::EePose).unwrap()
+    let mut config = MindConfig::preset("tiny", ActionMode::EePose).unwrap();
+    config.image_size = 64;
+    config.hidiff.ddim_steps = 3;
+    config
 }
 
 /// The largest difference relative to the largest magnitude of the CPU's output.
@@ -128,7 +134,7 @@ fn forward_outputs(mind: &Mind) -> Vec<(&'static str, Vec<f32>)> {
             noise.iter().map(|v| *v as f32).collect(),
         ),
         (
-            "HiDiff (10 DDIM steps)",
+            "HiDiff (3 DDIM steps)",
             plan.iter().flatten().map(|v| *v as f32).collect(),
         ),
     ]
