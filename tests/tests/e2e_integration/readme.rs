@@ -63,10 +63,11 @@ fn readme_mind_examples_run() {
     run_examples(&examples, ROOT);
 }
 
-/// The `--device wgpu` examples, in a test of their own so that they run beside the others: on
+/// The `--device wgpu` examples, in a test of their own so that they run beside the others. On
 /// CI's software rasteriser burn's autotuner timing each new kernel is most of their time, so
-/// they run in a folder whose `cubecl.toml` asks it to time each candidate once (their point is
-/// that they run; policy/mind/tests/mind_integration/device.rs checks what wgpu computes).
+/// they ask it for the fewest candidates (their point is that they run;
+/// policy/mind/tests/mind_integration/device.rs checks what wgpu computes). Its results persist
+/// in `target/environment/`, which a warm run reuses.
 #[test]
 fn readme_wgpu_examples_run() {
     let readme = std::fs::read_to_string(format!("{ROOT}/README.md")).unwrap();
@@ -78,13 +79,7 @@ fn readme_wgpu_examples_run() {
         !examples.is_empty(),
         "the README lost its --device wgpu example"
     );
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::write(
-        dir.path().join("cubecl.toml"),
-        "[autotune]\nlevel = \"minimal\"\n\n[autotune.bench]\nmin_samples = 1\nmax_samples = 1\n",
-    )
-    .unwrap();
-    run_examples(&examples, dir.path().to_str().unwrap());
+    run_examples(&examples, ROOT);
 }
 
 /// Runs each example shortened (one trial of a few steps, or one call of a benchmark) from `cwd`.
@@ -111,6 +106,10 @@ fn run_examples(examples: &[&str], cwd: &str) {
         }
         let mut command = Command::new(harness_bin());
         command.args(&args).current_dir(cwd);
+        if example.contains("--device wgpu") && std::env::var_os("CUBECL_AUTOTUNE_LEVEL").is_none()
+        {
+            command.env("CUBECL_AUTOTUNE_LEVEL", "minimal");
+        }
         let output = command.output().unwrap();
         assert!(
             output.status.success(),
