@@ -12,6 +12,7 @@ WORK=${1:-$(mktemp -d)}
 EPISODES=${2:-2}
 STEPS=${3:-20}
 VENV=${LEROBOT_VENV:-/tmp/lerobot-venv}
+# `harness export` needs the `lerobot` feature: the debug binary `cargo test --workspace` builds has it.
 HARNESS=${HARNESS_BIN:-$ROOT/target/debug/harness}
 [ -x "$VENV/bin/python" ] || python3 -m venv "$VENV"
 "$VENV/bin/pip" install -q "lerobot==0.4.4" "torch==2.9.0" "maturin==1.9.6"

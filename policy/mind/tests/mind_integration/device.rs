@@ -5,6 +5,7 @@
 //! wgpu needs an adapter (any GPU, or Mesa's lavapipe). Without one the tests say so and pass,
 //! unless `MIND_TEST_WGPU=required` (CI sets it), where a missing adapter fails them.
 
+use crate::state;
 use burn::optim::{AdamWConfig, GradientsParams};
 use burn::tensor::Device;
 use mind::config::MindConfig;
@@ -12,7 +13,7 @@ use mind::device::MindDevice;
 use mind::layers::{from_vec, to_vec};
 use mind::model::Mind;
 use mind::train::{losses, Batch, LossWeights};
-use policy::{ActionMode, Image, RobotState};
+use policy::{ActionMode, Image};
 use robots::random::{uniform, ChaCha8Rng, SeedableRng};
 
 /// Relative tolerance: float32 kernels that sum in another order (GPU matmul tiles, tree
@@ -94,18 +95,6 @@ fn image() -> Image {
         width: 128,
         height: 128,
         rgb: (0..128 * 128 * 3).map(|i| (i * 13 % 251) as u8).collect(),
-    }
-}
-
-fn state() -> RobotState {
-    RobotState {
-        joints: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8],
-        joint_velocities: [0.0; 7],
-        joint_command: [0.0; 7],
-        tcp_pose: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
-        tcp_command: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
-        gripper_opening: 0.08,
-        gripper_open: true,
     }
 }
 

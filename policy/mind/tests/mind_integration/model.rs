@@ -2,11 +2,12 @@
 //! episodes that are a pure function of their seed. (The schedules' endpoints, zero terminal SNR
 //! and DDIM with an oracle denoiser are tested in `policy/mind/src/schedule.rs`.)
 
+use crate::state;
 use mind::config::MindConfig;
 use mind::device::MindDevice;
 use mind::model::Mind;
 use mind::policy::{Intervention, MindPolicy, Weights};
-use policy::{ActionMode, EpisodeStart, Image, Observation, Policy, RobotState};
+use policy::{ActionMode, EpisodeStart, Image, Observation, Policy};
 use robots::random::{ChaCha8Rng, SeedableRng};
 
 fn image(side: u32, shift: u8) -> Image {
@@ -17,18 +18,6 @@ fn image(side: u32, shift: u8) -> Image {
         rgb: (0..side * side * 3)
             .map(|i| ((i % 251) as u8).wrapping_add(shift))
             .collect(),
-    }
-}
-
-fn state() -> RobotState {
-    RobotState {
-        joints: [0.0, -0.3, 0.0, -2.2, 0.0, 2.0, 0.8],
-        joint_velocities: [0.0; 7],
-        joint_command: [0.0; 7],
-        tcp_pose: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
-        tcp_command: [0.3, 0.0, 1.2, 0.0, 1.0, 0.0, 0.0],
-        gripper_opening: 0.08,
-        gripper_open: true,
     }
 }
 
