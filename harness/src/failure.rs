@@ -50,9 +50,7 @@ impl Failure {
     pub fn io(path: &std::path::Path, error: impl fmt::Display) -> Failure {
         Failure::Io(format!("cannot write {}: {error}", path.display()))
     }
-}
 
-impl Failure {
     /// `what` needs cargo feature `feature`, which this build was made without (see the README's
     /// features table).
     pub fn not_built(what: &str, feature: &str) -> Failure {
