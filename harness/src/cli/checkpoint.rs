@@ -19,9 +19,15 @@ pub struct CheckpointArgs {
     /// train_loss.png, train_state.json, data_manifest*.json) but no optimizer state.
     #[arg(long, value_name = "OUT")]
     pub export: Option<PathBuf>,
-    /// How the copy stores its weights.
-    #[arg(long, value_enum, default_value_t = Dtype::F16, requires = "export")]
-    pub dtype: Dtype,
+    /// Write a compact resumable snapshot of a training folder (what `harness train --out`
+    /// wrote) here, replacing an earlier snapshot: the weight average and the raw weights, the
+    /// training state, log and data manifest; no optimizer state (`harness train --resume` on
+    /// the snapshot re-warms it: see its --rewarm) and no latent cache (encoded again).
+    #[arg(long, value_name = "OUT", conflicts_with = "export")]
+    pub snapshot: Option<PathBuf>,
+    /// How the copy (--export or --snapshot) stores its weights [default: f16].
+    #[arg(long, value_enum)]
+    pub dtype: Option<Dtype>,
     /// Plan from every recorded step of this `harness collect` folder (ee_pose) and print, per
     /// task, how far the plans land from the recorded actions: no simulator, the same inference as
     /// an episode. On the training data it shows what the model fitted; on held-out demos what it
@@ -105,6 +111,19 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
         .map_err(|e| Failure::Input(format!("--keyframe-error: {e}")))?;
         print_keyframe_errors(data, &errors, args.chunk_positions.max(1));
     }
+    let dtype = match (args.dtype, args.export.is_some() || args.snapshot.is_some()) {
+        (Some(_), false) => {
+            return Err(Failure::Input(
+                "--dtype: says how --export or --snapshot stores its weights; give one of them"
+                    .into(),
+            ))
+        }
+        (Some(Dtype::F32), true) => WeightsDtype::F32,
+        _ => WeightsDtype::F16,
+    };
+    if let Some(out) = &args.snapshot {
+        return crate::cli::snapshot::snapshot(&args.dir, out, dtype);
+    }
     let Some(out) = &args.export else {
         return Ok(());
     };
@@ -118,10 +137,6 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
             out.display()
         )));
     }
-    let dtype = match args.dtype {
-        Dtype::F32 => WeightsDtype::F32,
-        Dtype::F16 => WeightsDtype::F16,
-    };
     let single = dirs.len() == 1 && dirs[0] == args.dir;
     let mut total = 0;
     for (dir, mind) in dirs.iter().zip(&models) {
@@ -142,14 +157,14 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
         total as f64 / 1e6,
         match dtype {
             WeightsDtype::F32 => "f32",
-            WeightsDtype::F16 => "f16",
+            _ => "f16",
         },
         Mind::checkpoint_hash(out).map_err(input)?
     );
     Ok(())
 }
 
-fn copy_records(from: &Path, to: &Path) -> Result<(), Failure> {
+pub(crate) fn copy_records(from: &Path, to: &Path) -> Result<(), Failure> {
     let entries =
         std::fs::read_dir(from).map_err(|e| Failure::Input(format!("{}: {e}", from.display())))?;
     for entry in entries.filter_map(Result::ok) {

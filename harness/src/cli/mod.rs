@@ -16,6 +16,7 @@ pub mod robot;
 pub mod robustness;
 pub mod run;
 pub mod serve;
+pub mod snapshot;
 pub mod train;
 
 use clap::{Parser, Subcommand};

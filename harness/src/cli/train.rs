@@ -4,7 +4,7 @@
 
 use std::path::{Path, PathBuf};
 
-use mind::training::{TrainArgs, TrainError};
+use mind::training::{TrainArgs, TrainEnd, TrainError};
 
 use crate::failure::Failure;
 
@@ -21,10 +21,26 @@ pub fn train(mut args: TrainArgs) -> Result<(), Failure> {
             *dir = import(dir, &args.out.join(name))?;
         }
     }
-    mind::training::train(args).map_err(|e| match e {
+    // SIGINT or SIGTERM: the training stops after the step it is in, with a checkpoint there.
+    crate::interrupt::on_signals_stop_the_run();
+    let stop = || crate::interrupt::requested().is_some();
+    let out = args.out.clone();
+    let end = mind::training::train(args, &stop).map_err(|e| match e {
         TrainError::Input(m) => Failure::Input(m),
         TrainError::Negative(m) => Failure::Negative(m),
-    })
+    })?;
+    match (end, crate::interrupt::requested()) {
+        (TrainEnd::Stopped, Some(signal)) => Err(Failure::Interrupted(
+            signal,
+            format!(
+                "{}: training stopped with a checkpoint in {}; continue it with the same options \
+                 and --resume",
+                crate::interrupt::name(signal),
+                out.display()
+            ),
+        )),
+        _ => Ok(()),
+    }
 }
 
 #[cfg(feature = "lerobot")]

@@ -7,7 +7,10 @@ use std::path::{Path, PathBuf};
 use std::sync::Mutex;
 
 use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
-use burn::store::{FloatCastAdapter, ModuleSnapshot, SafetensorsStore};
+use burn::store::burn_pack::Tensor as PackTensor;
+use burn::store::{
+    FloatCastAdapter, ModuleAdapter, ModuleContext, ModuleSnapshot, SafetensorsStore,
+};
 use burn::tensor::{DType, Device, Tensor};
 use robots::random::{gaussian, ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
@@ -104,6 +107,26 @@ pub fn shipped_checkpoint() -> PathBuf {
 pub enum WeightsDtype {
     F32,
     F16,
+    /// f16 but for the autoencoder, kept in f32: what a training snapshot stores, so that the
+    /// latents a resumed training encodes again come from the autoencoder it learnt them from.
+    F16WithF32Autoencoder,
+}
+
+/// Casts every float tensor to f16 but those under `autoencoder.`.
+#[derive(Clone)]
+struct HalfButAutoencoder(FloatCastAdapter);
+
+impl ModuleAdapter for HalfButAutoencoder {
+    fn adapt(&self, tensor: PackTensor, ctx: ModuleContext<'_>) -> PackTensor {
+        match tensor.name.starts_with("autoencoder.") {
+            true => tensor,
+            false => self.0.adapt(tensor, ctx),
+        }
+    }
+
+    fn clone_box(&self) -> Box<dyn ModuleAdapter> {
+        Box::new(self.clone())
+    }
 }
 
 /// Parameters per part.
@@ -369,8 +392,12 @@ impl Mind {
             .map_err(|e| error(&config_path, e.to_string()))?;
         let weights = dir.join(WEIGHTS_FILE);
         let mut store = SafetensorsStore::from_file(&weights).overwrite(true);
-        if dtype == WeightsDtype::F16 {
-            store = store.with_to_adapter(FloatCastAdapter::to(DType::F16));
+        match dtype {
+            WeightsDtype::F32 => {}
+            WeightsDtype::F16 => store = store.with_to_adapter(FloatCastAdapter::to(DType::F16)),
+            WeightsDtype::F16WithF32Autoencoder => {
+                store = store.with_to_adapter(HalfButAutoencoder(FloatCastAdapter::to(DType::F16)))
+            }
         }
         self.net
             .save_into(&mut store)

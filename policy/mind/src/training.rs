@@ -6,24 +6,24 @@
 
 use std::collections::HashMap;
 use std::io::Write;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::time::Instant;
 
-use crate::config::{MindConfig, RotationEncoding};
+use crate::config::MindConfig;
 use crate::dataset::{action_space, all_moments, load_data, ClipSource, Sampler};
-use crate::device::MindDevice;
+use crate::ema::Ema;
 use crate::micro_batch;
 use crate::model::{Mind, MindNet};
 use crate::recipe::{check_resume, recipe, Recipe};
 use crate::train::{autoencoder_losses, losses, LossValues, LossWeights};
-use burn::module::{Module, ModuleMapper, ModuleVisitor, Param};
+use burn::module::Module;
 use burn::optim::grad_clipping::GradientClippingConfig;
 use burn::optim::AdamWConfig;
-use burn::tensor::Tensor;
-use clap::{Args, ValueEnum};
 use policy::ActionMode;
 use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
+
+pub use crate::train_args::{parse_duration, Ablation, TrainArgs};
 
 /// Why a training did not run or stopped.
 #[derive(Debug, thiserror::Error)]
@@ -37,182 +37,15 @@ pub enum TrainError {
     Negative(String),
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize, Deserialize)]
-#[serde(rename_all = "kebab-case")]
-pub enum Ablation {
-    /// The full model (video, action and alignment losses).
-    None,
-    /// No video pathway (Table 3's row A): no LoDiff, no video or alignment loss; DiffMatcher
-    /// reads the current frame's latent from the autoencoder of stage one, and HiDiff plans from
-    /// its tokens, the state and the instruction.
-    ActionOnly,
-    /// LoDiff and DiffMatcher kept but L_video off.
-    NoVideoLoss,
-    /// L_align (diffusion forcing) off.
-    NoAlign,
-}
-
-#[derive(Debug, Args)]
-pub struct TrainArgs {
-    /// Dataset folders written by `harness collect` (repeatable); all in one action mode. A LeRobot
-    /// dataset (v3.0 or v2.1, frames as PNG or AV1, such as `harness export` writes) is converted
-    /// into `--out`/lerobot-import first.
-    #[arg(long = "data", value_name = "DIR", required = true)]
-    pub data: Vec<PathBuf>,
-    /// The preset to train: tiny, small or base.
-    #[arg(long, default_value = "tiny")]
-    pub config: String,
-    /// The checkpoint folder (config.json, model.safetensors, optimizer.bpk, train_state.json,
-    /// data_manifest.json, train_log.csv, train_loss.png).
-    #[arg(long, value_name = "DIR")]
-    pub out: PathBuf,
-    #[arg(long, default_value_t = 2000)]
-    pub steps: usize,
-    #[arg(long, default_value_t = 16)]
-    pub batch: usize,
-    /// Peak learning rate (after warmup; cosine decay to a tenth of it).
-    #[arg(long, default_value_t = 1e-4)]
-    pub lr: f64,
-    #[arg(long, default_value_t = 100)]
-    pub warmup: usize,
-    #[arg(long, default_value_t = 1e-4)]
-    pub weight_decay: f64,
-    /// Gradient clipping by global norm.
-    #[arg(long, default_value_t = 1.0)]
-    pub clip: f64,
-    #[arg(long = "lambda-video", default_value_t = 1.0)]
-    pub lambda_video: f64,
-    #[arg(long = "lambda-action", default_value_t = 1.0)]
-    pub lambda_action: f64,
-    #[arg(long = "lambda-align", default_value_t = 0.1)]
-    pub lambda_align: f64,
-    #[arg(long, value_enum, default_value_t = Ablation::None)]
-    pub ablation: Ablation,
-    /// Steps between LoDiff's frames [default: 1 keyframe in ee_pose, 4 actions otherwise].
-    #[arg(long)]
-    pub frame_stride: Option<usize>,
-    /// Stage one: steps training the autoencoder alone (on 64-pixel crops of augmented single
-    /// frames, `--batch` times T per step); it is then frozen and every frame's latent computed once, so that the
-    /// co-training steps run on latents (latent diffusion's recipe, and the paper's frozen
-    /// first stage). 0: the autoencoder trains inside every co-training step instead.
-    #[arg(long, default_value_t = 300)]
-    pub autoencoder_steps: usize,
-    /// Steps between checkpoints (one is always written at the end).
-    #[arg(long, default_value_t = 500)]
-    pub checkpoint_every: usize,
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
-    /// Continue the training in --out from its last checkpoint.
-    #[arg(long)]
-    pub resume: bool,
-    /// Where to train: cpu (burn's flex backend), wgpu (a Vulkan, Metal or DX12 GPU) or cuda (a
-    /// build with --features cuda). The checkpoint is the same on every device.
-    #[arg(long, default_value_t = MindDevice::Cpu, value_name = "DEVICE")]
-    pub device: MindDevice,
-    /// How an `ee_pose` model predicts orientations: six-d (continuous) or euler (roll/pitch/yaw,
-    /// as checkpoints before it).
-    #[arg(long, value_enum, default_value_t = RotationEncoding::SixD)]
-    pub rotation: RotationEncoding,
-    /// Train on the keyframes alone, leaving out the intermediate moments an `ee_pose` dataset
-    /// was collected with (`collect --intermediate-every`).
-    #[arg(long)]
-    pub keyframes_only: bool,
-    /// Micro-batches per step, run on parallel threads with their gradients summed (burn's CPU
-    /// backend keeps most of a small model's operations on one core). A training depends on this
-    /// number, never on the machine's cores; 1 is the training before the option existed.
-    #[arg(long, default_value_t = 2, value_name = "N")]
-    pub micro_batches: usize,
-    /// The random shift's reach in pixels (DrQ's +-4 at 128 px; 0: none).
-    #[arg(long, default_value_t = 4, value_name = "PX")]
-    pub shift: usize,
-    /// Augmented variants of every frame in the frozen autoencoder's latent cache (the first is
-    /// the frame as it is): the co-training stage's image augmentation.
-    #[arg(long, default_value_t = 4, value_name = "N")]
-    pub latent_variants: usize,
-    /// Decay of the exponential moving average of the weights that each checkpoint holds for
-    /// evaluation (Diffusion Policy's 0.999, warmed up as timm does); 0: the raw weights. The raw
-    /// weights go to `resume/` in --out for `--resume`.
-    #[arg(long, default_value_t = 0.999, value_name = "DECAY")]
-    pub ema_decay: f64,
-    /// LoDiff's video loss on every K-th co-training step only (1: every step, the paper's
-    /// co-training). Its 3-D UNet is most of a step's cost and the action pathway does not read
-    /// its output in training, so a larger K gives the action pathway and DiffMatcher more
-    /// steps for the same compute; the log leaves the video column empty on the other steps.
-    #[arg(long, default_value_t = 1, value_name = "K")]
-    pub video_every: usize,
-    /// Condition HiDiff on the action the policy took last, besides the gripper state and the
-    /// end-effector pose it always reads (#20's condition study; off by default, since a model
-    /// that sees past actions can learn to repeat them). `--resume` keeps the checkpoint's choice.
-    #[arg(long)]
-    pub previous_action: bool,
-    /// Also keep the checkpoint of every N-th co-training step (its evaluation weights and config)
-    /// in `steps/<step>/` under --out, for learning curves (`--checkpoint --out/steps/002000`);
-    /// 0: keep only the latest.
-    #[arg(long, default_value_t = 0, value_name = "N")]
-    pub keep_every: usize,
-}
-
-/// The exponential moving average of the co-trained weights.
-struct Ema {
-    decay: f64,
-    net: MindNet,
-}
-
-impl Ema {
-    /// Folds in the weights after co-training step `step` (0-based); early steps use a lower
-    /// decay, (1 + step) / (10 + step), so that the random initialisation fades fast.
-    fn update(&mut self, net: &MindNet, step: usize) {
-        let decay = self.decay.min((1 + step) as f64 / (10 + step) as f64);
-        let mut current = Collect(Vec::new());
-        net.valid().visit(&mut current);
-        let mut blend = Blend {
-            decay,
-            current: current.0.into_iter(),
-        };
-        self.net = self.net.clone().map(&mut blend);
-        assert!(
-            blend.current.next().is_none(),
-            "the average has fewer parameters"
-        );
-    }
-}
-
-/// Every parameter, flattened, in the order a visitor meets them.
-struct Collect(Vec<Tensor<1>>);
-
-impl ModuleVisitor for Collect {
-    fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        let value = param.val();
-        let n = value.shape().num_elements();
-        self.0.push(value.reshape([n]));
-    }
-}
-
-/// The average and the current weights paired by their place in the module, not by parameter id:
-/// an average loaded from a checkpoint (`--resume`) has ids of its own, and matched by id it was
-/// never updated again (every resumed training before this kept the average of its first run).
-struct Blend {
-    decay: f64,
-    current: std::vec::IntoIter<Tensor<1>>,
-}
-
-impl ModuleMapper for Blend {
-    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        let current = self
-            .current
-            .next()
-            .expect("the average and the weights have the same parameters");
-        let decay = self.decay;
-        param.map(|average| {
-            let dims = average.dims();
-            assert_eq!(
-                current.dims()[0],
-                dims.iter().product::<usize>(),
-                "the average and the weights have the same shapes"
-            );
-            average * decay + current.reshape(dims) * (1.0 - decay)
-        })
-    }
+/// How a call to [`train`] ended without an error.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrainEnd {
+    /// The training reached --steps.
+    Finished,
+    /// `--time-limit` was reached; the checkpoint holds the step it got to.
+    TimeLimit,
+    /// The caller asked it to stop (a signal); the checkpoint holds the step it got to.
+    Stopped,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -225,6 +58,29 @@ struct TrainState {
     /// The options the training was started with (none in states from before they were kept).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     recipe: Option<Recipe>,
+    /// A resume without optimizer state: the learning rate's ramp back to the schedule.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    rewarm: Option<Rewarm>,
+}
+
+/// The learning rate ramps from zero over `steps` steps of `stage` (1 the autoencoder, 2
+/// co-training), from its step `from` on, while a fresh AdamW rebuilds its moments.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
+struct Rewarm {
+    stage: u8,
+    from: usize,
+    steps: usize,
+}
+
+impl Rewarm {
+    fn factor(rewarm: Option<Rewarm>, stage: u8, step: usize) -> f64 {
+        match rewarm {
+            Some(r) if r.stage == stage && step >= r.from && step < r.from + r.steps => {
+                (step - r.from + 1) as f64 / r.steps as f64
+            }
+            _ => 1.0,
+        }
+    }
 }
 
 /// Peak lr after a linear warmup, then cosine decay to a tenth.
@@ -240,7 +96,10 @@ fn learning_rate(args: &TrainArgs, step: usize) -> f64 {
 /// `stage`: 1 for the autoencoder alone, 2 for co-training; `step` counts within the stage.
 const LOG_HEADER: &str = "step,lr,total,video,action,align,reconstruction,kl,samples_per_s,stage";
 
-pub fn train(args: TrainArgs) -> Result<(), TrainError> {
+/// Trains as `args` says. `stop_requested` is asked after every step; when it says yes, the
+/// checkpoint is written at the step reached and [`TrainEnd::Stopped`] returned.
+pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<TrainEnd, TrainError> {
+    let invoked = Instant::now();
     if args.steps == 0 || args.batch == 0 {
         return Err(TrainError::Input(
             "--steps and --batch must be at least 1".into(),
@@ -340,9 +199,27 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         };
         let mind = Mind::load_on(&raw, device.clone())
             .map_err(|e| TrainError::Input(format!("--resume: {e}")))?;
-        optimizer = optimizer.load(&optimizer_path).map_err(|e| {
-            TrainError::Input(format!("--resume: {}: {e:?}", optimizer_path.display()))
-        })?;
+        if optimizer_path.is_file() {
+            optimizer = optimizer.load(&optimizer_path).map_err(|e| {
+                TrainError::Input(format!("--resume: {}: {e:?}", optimizer_path.display()))
+            })?;
+        } else if args.rewarm > 0 {
+            let (stage, from) = match state.autoencoder_step < args.autoencoder_steps {
+                true => (1, state.autoencoder_step),
+                false => (2, state.step),
+            };
+            eprintln!(
+                "--resume: {} has no optimizer state (a snapshot): AdamW starts afresh and the \
+                 learning rate ramps back to the schedule over {} steps (--rewarm)",
+                args.out.display(),
+                args.rewarm
+            );
+            state.rewarm = Some(Rewarm {
+                stage,
+                from,
+                steps: args.rewarm,
+            });
+        }
         (mind, state)
     } else {
         std::fs::create_dir_all(&args.out)
@@ -370,6 +247,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 seconds: 0.0,
                 samples: 0,
                 recipe: Some(recipe(&args)),
+                rewarm: None,
             },
         )
     };
@@ -406,6 +284,9 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         args.batch,
         args.ablation
     );
+    if args.resume {
+        trim_log(&log_path, &state)?;
+    }
     let mut log = std::fs::OpenOptions::new()
         .append(true)
         .open(&log_path)
@@ -437,6 +318,19 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             args.seed ^ (stage << 60) ^ (step as u64).wrapping_mul(0x9e37_79b9_7f4a_7c15),
         )
     };
+    // Whether to stop after a step that took `last` seconds: asked to, or the next one would end
+    // past --time-limit.
+    let pause = |last: f64| -> Option<TrainEnd> {
+        if stop_requested() {
+            return Some(TrainEnd::Stopped);
+        }
+        match args.time_limit {
+            Some(limit) if invoked.elapsed().as_secs_f64() + last > limit => {
+                Some(TrainEnd::TimeLimit)
+            }
+            _ => None,
+        }
+    };
     if two_stage {
         let images = args.batch * mind.config.frames;
         while state.autoencoder_step < args.autoencoder_steps {
@@ -454,7 +348,8 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 },
             );
             let warm = (state.autoencoder_step + 1) as f64 / args.warmup.max(1) as f64;
-            let lr = args.lr * warm.min(1.0);
+            let lr =
+                args.lr * warm.min(1.0) * Rewarm::factor(state.rewarm, 1, state.autoencoder_step);
             mind.net = optimizer.step(lr, mind.net.clone(), grads);
             let seconds = began.elapsed().as_secs_f64();
             state.autoencoder_step += 1;
@@ -478,6 +373,10 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             }
             if state.autoencoder_step % args.checkpoint_every == 0 {
                 save(&mut mind, None, &optimizer, &state, &args.out)?;
+            }
+            if let Some(end) = pause(seconds) {
+                save(&mut mind, None, &optimizer, &state, &args.out)?;
+                return Ok(paused(end, &state, &args));
             }
         }
         let began = Instant::now();
@@ -545,7 +444,7 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
                 args.out.display()
             )));
         }
-        let lr = learning_rate(&args, state.step);
+        let lr = learning_rate(&args, state.step) * Rewarm::factor(state.rewarm, 2, state.step);
         mind.net = optimizer.step(lr, mind.net.clone(), grads);
         if let Some(ema) = ema.as_mut() {
             ema.update(&mind.net, state.step);
@@ -590,7 +489,44 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
         if keep {
             keep_checkpoint(&args.out, state.step)?;
         }
+        let end = match state.step < args.steps {
+            true => pause(seconds),
+            false => None,
+        };
+        if let Some(end) = end {
+            save(
+                &mut mind,
+                ema.as_ref().map(|e| &e.net),
+                &optimizer,
+                &state,
+                &args.out,
+            )?;
+            report_video_share(&weights, &video_time, &state, run_start, run_seconds);
+            return Ok(paused(end, &state, &args));
+        }
     }
+    report_video_share(&weights, &video_time, &state, run_start, run_seconds);
+    println!(
+        "trained {} autoencoder steps and {} co-training steps ({} samples) in {:.1} s: {:.2} \
+         samples/s; checkpoint in {}",
+        state.autoencoder_step,
+        state.step,
+        state.samples,
+        state.seconds,
+        state.samples as f64 / state.seconds.max(1e-9),
+        args.out.display()
+    );
+    Ok(TrainEnd::Finished)
+}
+
+/// The video loss's share of this invocation's co-training time.
+fn report_video_share(
+    weights: &LossWeights,
+    video_time: &(usize, f64),
+    state: &TrainState,
+    run_start: usize,
+    run_seconds: f64,
+) {
     let run_steps = state.step - run_start;
     if weights.video != 0.0 && run_steps > 0 {
         let seconds = state.seconds - run_seconds;
@@ -603,17 +539,47 @@ pub fn train(args: TrainArgs) -> Result<(), TrainError> {
             100.0 * video_time.1 / seconds.max(1e-9)
         );
     }
+}
+
+/// Says where a paused training stands and how to go on.
+fn paused(end: TrainEnd, state: &TrainState, args: &TrainArgs) -> TrainEnd {
+    let why = match end {
+        TrainEnd::TimeLimit => "--time-limit reached",
+        _ => "asked to stop",
+    };
     println!(
-        "trained {} autoencoder steps and {} co-training steps ({} samples) in {:.1} s: {:.2} \
-         samples/s; checkpoint in {}",
+        "paused ({why}) at autoencoder step {}/{} and co-training step {}/{} ({:.1} s of training \
+         so far); the checkpoint in {} continues with the same options and --resume",
         state.autoencoder_step,
+        args.autoencoder_steps,
         state.step,
-        state.samples,
+        args.steps,
         state.seconds,
-        state.samples as f64 / state.seconds.max(1e-9),
         args.out.display()
     );
-    Ok(())
+    end
+}
+
+/// Drops the log's rows past the checkpoint being resumed: a training killed between two
+/// checkpoints logged steps that the resumed run trains and logs again.
+fn trim_log(path: &Path, state: &TrainState) -> Result<(), TrainError> {
+    let error = |e: std::io::Error| TrainError::Input(format!("{}: {e}", path.display()));
+    let text = std::fs::read_to_string(path).map_err(error)?;
+    let kept = |line: &str| {
+        let fields: Vec<&str> = line.split(',').collect();
+        let step = fields.first().and_then(|s| s.parse::<usize>().ok());
+        match (step, fields.last().copied()) {
+            (Some(step), Some("1")) => step <= state.autoencoder_step,
+            (Some(step), Some("2")) => step <= state.step,
+            _ => true,
+        }
+    };
+    let lines: Vec<&str> = text.lines().collect();
+    let trimmed: Vec<&str> = lines.iter().copied().filter(|l| kept(l)).collect();
+    if trimmed.len() == lines.len() {
+        return Ok(());
+    }
+    std::fs::write(path, trimmed.join("\n") + "\n").map_err(error)
 }
 
 /// Copies the checkpoint just saved in `out` (what `--checkpoint` reads) to `out/steps/<step>`.
@@ -663,4 +629,26 @@ fn save(
         .map_err(|e| TrainError::Input(format!("{}: {e}", out.display())))?;
     crate::train_plot::plot(&out.join("train_log.csv"), &out.join("train_loss.png"))
         .map_err(|e| TrainError::Input(format!("{}: {e}", out.join("train_loss.png").display())))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Rewarm;
+
+    #[test]
+    fn the_rewarm_ramps_its_own_stage_from_its_step_and_leaves_the_rest_alone() {
+        let rewarm = Some(Rewarm {
+            stage: 2,
+            from: 100,
+            steps: 4,
+        });
+        let factors: Vec<f64> = (99..106).map(|s| Rewarm::factor(rewarm, 2, s)).collect();
+        assert_eq!(factors, [1.0, 0.25, 0.5, 0.75, 1.0, 1.0, 1.0]);
+        assert_eq!(Rewarm::factor(rewarm, 1, 101), 1.0, "the other stage");
+        assert_eq!(
+            Rewarm::factor(None, 2, 101),
+            1.0,
+            "a resume with its optimizer"
+        );
+    }
 }

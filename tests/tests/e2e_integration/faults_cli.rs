@@ -120,7 +120,7 @@ fn interrupt(out: &Path, signal: &str, rows: usize) -> (Option<i32>, String) {
 
 /// Sends `signal` to `child` once `ready` holds (failing if it does not within `limit`, or if
 /// the child ends first), then waits for the child to end.
-fn signal_when(
+pub(crate) fn signal_when(
     mut child: std::process::Child,
     signal: &str,
     limit: Duration,

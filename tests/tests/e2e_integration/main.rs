@@ -16,4 +16,5 @@ mod run_cli;
 mod schedulers;
 mod serve_load;
 mod train_cli;
+mod train_stages;
 mod urdf_cli;

@@ -8,11 +8,11 @@ use e2e::{harness, run_ok, stderr};
 
 /// The co-training (stage 2) rows of train_log.csv: step, lr, total, video, action, align,
 /// reconstruction, kl, samples/s, stage.
-fn log(dir: &Path) -> Vec<Vec<f64>> {
+pub(crate) fn log(dir: &Path) -> Vec<Vec<f64>> {
     log_all(dir).into_iter().filter(|r| r[9] == 2.0).collect()
 }
 
-fn log_all(dir: &Path) -> Vec<Vec<f64>> {
+pub(crate) fn log_all(dir: &Path) -> Vec<Vec<f64>> {
     std::fs::read_to_string(dir.join("train_log.csv"))
         .unwrap()
         .lines()
@@ -54,7 +54,7 @@ fn tensors(path: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
         .collect()
 }
 
-fn copy_dir(from: &Path, to: &Path) {
+pub(crate) fn copy_dir(from: &Path, to: &Path) {
     std::fs::create_dir_all(to).unwrap();
     for entry in std::fs::read_dir(from).unwrap() {
         let path = entry.unwrap().path();
@@ -283,6 +283,7 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         stderr(&output)
     );
     assert_eq!(log(&ckpt).len(), 28, "nothing trained");
+    crate::train_stages::stages_and_snapshots(&train, &ckpt, tmp.path());
 
     // The trained checkpoint drives episodes; results carry its hash.
     let run = tmp.path().join("run");
