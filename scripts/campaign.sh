@@ -29,16 +29,18 @@ harness=${HARNESS:-target/release/harness}
 snapshots=policy/campaign
 
 # name | dataset | steps | options of its own, in the order they train. Shared: the recipe of
-# the README's 30,000-step action-only model (lr 3e-4, warmup 500, 100 autoencoder steps, one
-# latent variant). The action-only model goes first: it is the cheapest (about 1.5 h), and the
-# full model is then measured against a finished baseline.
+# the README's 30,000-step action-only model (lr 3e-4, warmup 500, one latent variant), with an
+# autoencoder stage of 300 steps warmed up over 30 (that recipe's 100 steps under a 500-step
+# warmup never reached --lr: reconstruction 0.157 against 0.028). The action-only model goes
+# first: it is the cheapest (about 40 min), and the full model is then measured against a
+# finished baseline.
 trainings=(
   "action-only|rlbench|30000|--ablation action-only"
   "mind|rlbench|30000|--video-every 4"
   "real|real|12000|--video-every 4"
 )
-common=(--config tiny --batch 16 --lr 3e-4 --warmup 500 --autoencoder-steps 100
-  --latent-variants 1 --checkpoint-every 250 --keep-every 2000 --seed 0)
+common=(--config tiny --batch 16 --lr 3e-4 --warmup 500 --autoencoder-steps 300
+  --autoencoder-warmup 30 --latent-variants 1 --checkpoint-every 250 --keep-every 2000 --seed 0)
 
 usage() { echo "usage: scripts/campaign.sh status | run [--budget MINUTES]" >&2; exit 2; }
 command=${1:-status}
@@ -123,7 +125,8 @@ status() {
     fi
     local rest="left: unknown until it has trained"
     if [ "$step" -gt 0 ]; then
-      rest=$(python3 -c "print(f'left: about {($2 - $1) * $3 / $1 / 60:.0f} min at its rate so far')" \
+      rest=$(python3 -c 'import sys; done, want, s = map(float, sys.argv[1:])
+print(f"left: about {(want - done) * s / done / 60:.0f} min of training at its rate so far")' \
         "$step" "$steps" "$seconds")
     fi
     if [ "$step" -ge "$steps" ]; then
@@ -185,7 +188,7 @@ for entry in "${trainings[@]}"; do
   [ -f "$record" ] || echo "date,training,from_step,to_step,wall_s,samples_per_wall_s,resumed_from,cpu,cores" >"$record"
   wall=$(( $(date +%s) - began ))
   cpu=$(grep -m1 "model name" /proc/cpuinfo | cut -d: -f2 | sed 's/^ *//; s/,/ /g')
-  echo "$(date -u +%FT%TZ),$name,$from,$to,$wall,$(python3 -c "print(f'{($2 - $1) * 16 / max($3, 1):.1f}')" "$from" "$to" "$wall"),$where,$cpu,$(nproc)" >>"$record"
+  echo "$(date -u +%FT%TZ),$name,$from,$to,$wall,$(python3 -c 'import sys; a, b, w = map(float, sys.argv[1:]); print(f"{(b - a) * 16 / max(w, 1):.1f}")' "$from" "$to" "$wall"),$where,$cpu,$(nproc)" >>"$record"
   [ "$to" -ge "$steps" ] || break
 done
 

@@ -27,6 +27,7 @@ pub fn recipe(args: &TrainArgs) -> Recipe {
         ("--ablation", json!(args.ablation)),
         ("--frame-stride", json!(args.frame_stride)),
         ("--autoencoder-steps", json!(args.autoencoder_steps)),
+        ("--autoencoder-warmup", json!(args.autoencoder_warmup)),
         ("--seed", json!(args.seed)),
         ("--rotation", json!(args.rotation)),
         ("--keyframes-only", json!(args.keyframes_only)),

@@ -68,6 +68,11 @@ pub struct TrainArgs {
     /// first stage). 0: the autoencoder trains inside every co-training step instead.
     #[arg(long, default_value_t = 300)]
     pub autoencoder_steps: usize,
+    /// Steps over which the autoencoder stage's learning rate ramps up to --lr [default:
+    /// --warmup]. A --warmup longer than --autoencoder-steps leaves that stage below --lr
+    /// throughout (a 500-step warmup over 100 steps ends at a fifth of it).
+    #[arg(long, value_name = "N")]
+    pub autoencoder_warmup: Option<usize>,
     /// Steps between checkpoints (one is always written at the end).
     #[arg(long, default_value_t = 500)]
     pub checkpoint_every: usize,

@@ -93,6 +93,12 @@ fn learning_rate(args: &TrainArgs, step: usize) -> f64 {
     args.lr * (0.1 + 0.9 * 0.5 * (1.0 + (std::f64::consts::PI * progress).cos()))
 }
 
+/// The autoencoder stage's learning rate: a linear warmup to --lr, then constant.
+fn autoencoder_learning_rate(args: &TrainArgs, step: usize) -> f64 {
+    let ramp = args.autoencoder_warmup.unwrap_or(args.warmup).max(1);
+    args.lr * ((step + 1) as f64 / ramp as f64).min(1.0)
+}
+
 /// `stage`: 1 for the autoencoder alone, 2 for co-training; `step` counts within the stage.
 const LOG_HEADER: &str = "step,lr,total,video,action,align,reconstruction,kl,samples_per_s,stage";
 
@@ -347,9 +353,8 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                     autoencoder_losses(mind, part, &weights, rng)
                 },
             );
-            let warm = (state.autoencoder_step + 1) as f64 / args.warmup.max(1) as f64;
-            let lr =
-                args.lr * warm.min(1.0) * Rewarm::factor(state.rewarm, 1, state.autoencoder_step);
+            let lr = autoencoder_learning_rate(&args, state.autoencoder_step)
+                * Rewarm::factor(state.rewarm, 1, state.autoencoder_step);
             mind.net = optimizer.step(lr, mind.net.clone(), grads);
             let seconds = began.elapsed().as_secs_f64();
             state.autoencoder_step += 1;
@@ -633,7 +638,33 @@ fn save(
 
 #[cfg(test)]
 mod tests {
-    use super::Rewarm;
+    use super::{autoencoder_learning_rate, Rewarm, TrainArgs};
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Command {
+        #[command(flatten)]
+        args: TrainArgs,
+    }
+
+    fn args(extra: &[&str]) -> TrainArgs {
+        let base = [
+            "train", "--data", "d", "--out", "o", "--lr", "1e-3", "--warmup", "500",
+        ];
+        Command::parse_from(base.iter().chain(extra)).args
+    }
+
+    #[test]
+    fn the_autoencoder_stage_warms_up_over_its_own_steps_when_told() {
+        // As before the option: --warmup, so 100 autoencoder steps end at a fifth of --lr.
+        let lr = |a: &TrainArgs, step| autoencoder_learning_rate(a, step);
+        let default = args(&[]);
+        assert!((lr(&default, 99) - 2e-4).abs() < 1e-12);
+        let own = args(&["--autoencoder-warmup", "30"]);
+        assert!((lr(&own, 14) - 5e-4).abs() < 1e-12);
+        assert_eq!(lr(&own, 29), 1e-3);
+        assert_eq!(lr(&own, 299), 1e-3);
+    }
 
     #[test]
     fn the_rewarm_ramps_its_own_stage_from_its_step_and_leaves_the_rest_alone() {
