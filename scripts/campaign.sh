@@ -137,7 +137,7 @@ print(f"left: about {(want - done) * s / done / 60:.0f} min of training at its r
     fi
   done
   if [ -n "$next" ]; then
-    echo "next: scripts/campaign.sh run --budget $budget_min   (goes on with '$next')"
+    echo "next: scripts/campaign.sh run --budget 85   (goes on with '$next')"
   else
     echo "every training is done: evaluate (README: the campaign) and remove $snapshots/"
   fi
