@@ -482,7 +482,12 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
             );
         }
         let keep = args.keep_every > 0 && state.step % args.keep_every == 0;
-        if state.step % args.checkpoint_every == 0 || state.step == args.steps || keep {
+        let end = match state.step < args.steps {
+            true => pause(seconds),
+            false => None,
+        };
+        let due = state.step % args.checkpoint_every == 0 || state.step == args.steps;
+        if due || keep || end.is_some() {
             save(
                 &mut mind,
                 ema.as_ref().map(|e| &e.net),
@@ -494,18 +499,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
         if keep {
             keep_checkpoint(&args.out, state.step)?;
         }
-        let end = match state.step < args.steps {
-            true => pause(seconds),
-            false => None,
-        };
         if let Some(end) = end {
-            save(
-                &mut mind,
-                ema.as_ref().map(|e| &e.net),
-                &optimizer,
-                &state,
-                &args.out,
-            )?;
             report_video_share(&weights, &video_time, &state, run_start, run_seconds);
             return Ok(paused(end, &state, &args));
         }
