@@ -1,6 +1,7 @@
-//! The room around the table, for the cameras only (RLBench's `task_design.ttt` scene, which is not
-//! public, has a floor, walls and a wooden table on legs; these are this project's own shapes and
-//! colours, drawn with procedural materials).
+//! The room around the table (RLBench's `task_design.ttt` scene, which is not public, has a floor,
+//! walls and a wooden table on legs; these are this project's own shapes and colours, drawn with
+//! procedural materials). It is drawn in the RLBench look only, but it collides in every look: an
+//! object knocked off the table lands on the floor, and the physics does not depend on the look.
 
 use nalgebra::{Isometry3, Vector3};
 
@@ -28,7 +29,6 @@ pub fn room(table: &Body) -> Vec<Body> {
         )
         .with_color(color)
         .with_material(material)
-        .without_collisions()
     };
     let (mid_x, half_x) = (
         (BACK_WALL_X + FRONT_WALL_X) / 2.0,
@@ -136,11 +136,11 @@ mod tests {
                 "{} misses the top",
                 leg.name
             );
-            assert!(!leg.collides);
+            assert!(leg.collides);
         }
         assert!(decor
             .iter()
-            .all(|b| !b.collides && b.kind == BodyKind::Fixed));
+            .all(|b| b.collides && b.kind == BodyKind::Fixed));
         // Every task's scene has the room.
         for task in crate::all() {
             let episode = crate::episode(task.as_ref(), 0, 0).unwrap();

@@ -15,8 +15,8 @@ pub struct Scene {
     pub cameras: Vec<CameraSpec>,
     /// Marks a wiper body removes (wipe_whiteboard's marker strokes).
     pub marks: Vec<Marks>,
-    /// Seen by the cameras, never simulated: the room, the table's legs. The `legacy` appearance
-    /// leaves them out.
+    /// The room and the table's legs: fixed, never a body of their own; what collides is in the
+    /// physics as colliders without a body. The `legacy` appearance does not draw them.
     pub decor: Vec<Body>,
     pub light: Light,
 }

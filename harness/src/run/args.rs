@@ -20,8 +20,10 @@ pub struct RunArgs {
     #[arg(long = "task", value_name = "TASK")]
     #[serde(default)]
     pub tasks: Vec<String>,
-    /// The policy: expert (the default), random, zero, mind (the shipped tiny checkpoint, or
-    /// --checkpoint DIR, or --random-init), or remote (an openpi-protocol server at --policy-url).
+    /// The policy: expert (the default), random (RLBench's random agent: small Gaussian steps),
+    /// uniform (actions drawn from the whole action space, as gymnasium's `action_space.sample()`),
+    /// zero, mind (the shipped tiny checkpoint, or --checkpoint DIR, or --random-init), or remote
+    /// (an openpi-protocol server at --policy-url).
     #[arg(long)]
     pub policy: Option<String>,
     /// A policy checkpoint folder (MinD: config.json + model.safetensors, or one such folder per

@@ -22,8 +22,11 @@ use crate::sim::GraspMode;
 pub enum PolicySpec {
     /// The scripted expert (privileged: it reads the task's plan).
     Expert,
-    /// Uniformly random actions within each mode's bounds, from the episode's seed.
+    /// RLBench's random agent in every mode: small Gaussian steps from the episode's seed.
     Random,
+    /// Actions drawn uniformly from each mode's whole box, from the episode's seed (gymnasium's
+    /// `action_space.sample()`).
+    Uniform,
     /// All-zero actions (the gripper closed).
     Zero,
     Mind(MindSpec),
@@ -53,6 +56,7 @@ impl PolicySpec {
         match self {
             PolicySpec::Expert => "expert",
             PolicySpec::Random => "random",
+            PolicySpec::Uniform => "uniform",
             PolicySpec::Zero => "zero",
             PolicySpec::Mind(_) => "mind",
             PolicySpec::Remote(_) => "remote",
@@ -170,6 +174,7 @@ impl TryFrom<StoredPolicy> for PolicySpec {
         Ok(match f.policy.as_str() {
             "expert" => PolicySpec::Expert,
             "random" => PolicySpec::Random,
+            "uniform" => PolicySpec::Uniform,
             "zero" => PolicySpec::Zero,
             "mind" => PolicySpec::Mind(MindSpec {
                 checkpoint: f.checkpoint,
@@ -456,7 +461,7 @@ pub fn parse_appearance(name: &str) -> Result<Appearance, Failure> {
 }
 
 /// The `--policy` values.
-pub const POLICIES: [&str; 5] = ["mind", "remote", "expert", "random", "zero"];
+pub const POLICIES: [&str; 6] = ["mind", "remote", "expert", "random", "uniform", "zero"];
 
 /// The policy and the options only it takes (each refused with another policy).
 pub fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
@@ -500,6 +505,7 @@ pub fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
     match name {
         "expert" => Ok(PolicySpec::Expert),
         "random" => Ok(PolicySpec::Random),
+        "uniform" => Ok(PolicySpec::Uniform),
         "zero" => Ok(PolicySpec::Zero),
         "mind" => resolve_mind(args).map(PolicySpec::Mind),
         _ => resolve_remote(args).map(PolicySpec::Remote),

@@ -12,6 +12,9 @@ pub fn make(spec: &PolicySpec, seed: u64) -> Result<Box<dyn Policy>, Failure> {
     Ok(match spec {
         PolicySpec::Expert => Box::new(policy::expert::Expert::new()),
         PolicySpec::Random => Box::new(policy::baselines::Random::default()),
+        PolicySpec::Uniform => Box::new(policy::baselines::Uniform::new(
+            crate::engine::action_bounds,
+        )),
         PolicySpec::Zero => Box::new(policy::baselines::Zero::default()),
         PolicySpec::Remote(remote) => Box::new(
             policy::remote::client::RemotePolicy::new(remote.clone()).map_err(Failure::Input)?,

@@ -90,6 +90,33 @@ pub(crate) fn insert_body(
     Ok(handle)
 }
 
+/// The decor that collides (the room's floor, walls and table legs) as colliders without a body,
+/// in the fixed scene's collision group: an object knocked off the table lands on the floor, as
+/// in RLBench's room, instead of falling until it leaves the workspace. Inserted after every
+/// other collider, so that the bodies' handles do not depend on the decor.
+pub(crate) fn insert_decor_colliders(
+    physics: &mut PhysicsWorld,
+    decor: &[tasks::Body],
+) -> Result<(), SimError> {
+    for body in decor.iter().filter(|b| b.collides) {
+        for shape in &body.shapes {
+            let (shared, fix) = scene_shape(&shape.geometry)
+                .map_err(|m| SimError::InvalidScene(format!("decor '{}': {m}", body.name)))?;
+            let collider = ColliderBuilder::new(shared)
+                .position(pose_to_rapier(&(body.pose * shape.local_pose * fix)))
+                .friction(body.friction as f32)
+                .restitution(body.restitution as f32)
+                .collision_groups(InteractionGroups::new(
+                    FIXED_SCENE_GROUP,
+                    Group::ALL,
+                    InteractionTestMode::And,
+                ));
+            physics.colliders.insert(collider);
+        }
+    }
+    Ok(())
+}
+
 /// The decor's shapes placed in the world; a shape that cannot be built is an error naming it.
 pub(crate) fn decor_parts(decor: &[tasks::Body]) -> Result<Vec<super::world::DecorPart>, SimError> {
     let mut parts = Vec::new();
@@ -182,7 +209,7 @@ fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), Str
 }
 
 /// An empty rapier world with the configuration's gravity, time step, solver iterations and
-/// contact softness.
+/// contact softness (against dynamic and against fixed bodies).
 pub(crate) fn physics_world(config: &SimConfig) -> PhysicsWorld {
     let mut physics = PhysicsWorld::new();
     physics.gravity = rapier3d::math::Vector::new(0.0, 0.0, -9.81);
@@ -191,6 +218,14 @@ pub(crate) fn physics_world(config: &SimConfig) -> PhysicsWorld {
     params.num_solver_iterations = config.solver_iterations;
     params.contact_softness = SpringCoefficients::new(
         config.contact_natural_frequency,
+        config.contact_damping_ratio,
+    );
+    // Contacts with a fixed body (the table, the room) twice as stiff, rapier's own ratio
+    // between its two defaults. Left at rapier's 60 Hz under the 120 Hz above, they were the
+    // softest in the world: a 60 g croissant pressed by the hand sank 17 mm into the table and
+    // was flung out spinning (uniform random `ee_pose` actions in pick_and_place).
+    params.static_contact_softness = SpringCoefficients::new(
+        2.0 * config.contact_natural_frequency,
         config.contact_damping_ratio,
     );
     physics

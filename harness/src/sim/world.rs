@@ -73,7 +73,8 @@ pub struct World {
     pub cameras: Vec<tasks::CameraSpec>,
     pub(crate) marks: Vec<super::marks::MarksState>,
     pub(crate) sockets: Vec<super::sockets::SocketState>,
-    /// The scene's decor as world-placed shapes (rendered, never simulated).
+    /// The scene's decor as world-placed shapes, for the renderer (what of it collides is in
+    /// `physics` as colliders without a body).
     pub(crate) decor: Vec<DecorPart>,
     /// The scene's main light, for the renderer.
     pub light: tasks::Light,
@@ -212,6 +213,7 @@ impl World {
             });
         }
 
+        super::build::insert_decor_colliders(&mut physics, &scene.decor)?;
         let marks = World::build_marks(&scene.marks, |name| {
             body_index.get(name).map(|&i| bodies[i].handle)
         })?;

@@ -3,6 +3,8 @@
 
 mod appearance;
 mod common;
+mod contacts;
+mod random_actions;
 mod real_world;
 mod render;
 mod sim_world;

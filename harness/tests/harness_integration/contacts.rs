@@ -1,0 +1,54 @@
+//! Contacts that a random action can provoke: an object pressed into the table, an object knocked
+//! off it.
+
+use harness::sim::{SimConfig, World};
+use nalgebra::Vector3;
+use tasks::WorldView;
+
+/// pick_and_place's scene (croissant_to_basket): light free objects on the table, the room
+/// around it; and the scene's bodies.
+fn pick_and_place_world() -> (World, Vec<tasks::Body>) {
+    let task = tasks::find("pick_and_place").unwrap();
+    let episode = tasks::episode(task.as_ref(), 1, 3).unwrap();
+    let world = harness::engine::start_world(&episode, SimConfig::default()).unwrap();
+    (world, episode.scene.bodies)
+}
+
+#[test]
+fn a_light_object_pressed_into_the_table_sinks_less_than_a_millimetre() {
+    // The 60 g croissant under 100 N (what the hand can press with): the contact with the fixed
+    // table is twice as stiff as the 120 Hz of contacts between moving bodies. At rapier's default
+    // 60 Hz it sank 3 mm here (and 17 mm under the hand, before it was flung out spinning).
+    let (mut world, _) = pick_and_place_world();
+    let z = |w: &World| w.body_pose("croissant").unwrap().translation.z;
+    let rest = z(&world);
+    assert!(world.set_external_force("croissant", Vector3::new(0.0, 0.0, -100.0)));
+    let mut deepest: f64 = 0.0;
+    for _ in 0..10 {
+        world.step_control().unwrap();
+        deepest = deepest.max(rest - z(&world));
+    }
+    assert!(deepest < 1e-3, "sank {:.2} mm", deepest * 1e3);
+}
+
+#[test]
+fn an_object_pushed_off_the_table_lands_on_the_floor_and_stops_at_the_wall() {
+    // Pushed sideways until it falls, then across the floor: the room's floor and walls collide,
+    // so the episode goes on instead of ending when the object has fallen 5 m.
+    let (mut world, bodies) = pick_and_place_world();
+    let cube = bodies.iter().find(|b| b.name == "cube").unwrap();
+    // Twice its weight: more than any friction of the table's and the floor's (at most 1).
+    let push = 2.0 * cube.mass * 9.81;
+    assert!(world.set_external_force("cube", Vector3::new(0.0, push, 0.0)));
+    for step in 0..200 {
+        world
+            .step_control()
+            .unwrap_or_else(|e| panic!("control step {step}: {e}"));
+    }
+    let p = world.body_pose("cube").unwrap().translation.vector;
+    assert!(p.z < 0.1, "not on the floor: {p:?}");
+    assert!(
+        p.y > 0.75 && p.y < 2.2,
+        "not between the table and the wall: {p:?}"
+    );
+}
