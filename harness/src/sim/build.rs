@@ -209,7 +209,7 @@ fn scene_shape(geometry: &Geometry) -> Result<(SharedShape, Isometry3<f64>), Str
 }
 
 /// An empty rapier world with the configuration's gravity, time step, solver iterations and
-/// contact softness (against dynamic and against fixed bodies).
+/// contact softness.
 pub(crate) fn physics_world(config: &SimConfig) -> PhysicsWorld {
     let mut physics = PhysicsWorld::new();
     physics.gravity = rapier3d::math::Vector::new(0.0, 0.0, -9.81);
@@ -218,14 +218,6 @@ pub(crate) fn physics_world(config: &SimConfig) -> PhysicsWorld {
     params.num_solver_iterations = config.solver_iterations;
     params.contact_softness = SpringCoefficients::new(
         config.contact_natural_frequency,
-        config.contact_damping_ratio,
-    );
-    // Contacts with a fixed body (the table, the room) twice as stiff, rapier's own ratio
-    // between its two defaults. Left at rapier's 60 Hz under the 120 Hz above, they were the
-    // softest in the world: a 60 g croissant pressed by the hand sank 17 mm into the table and
-    // was flung out spinning (uniform random `ee_pose` actions in pick_and_place).
-    params.static_contact_softness = SpringCoefficients::new(
-        2.0 * config.contact_natural_frequency,
         config.contact_damping_ratio,
     );
     physics

@@ -44,8 +44,6 @@ pub struct SimConfig {
     pub solver_iterations: usize,
     /// Contact softness against dynamic bodies: natural frequency (Hz) and damping ratio. rapier's
     /// default of 30 Hz lets a 20 N grip sink about 12 mm into a 0.2 kg cube; 120 Hz keeps it under 1 mm.
-    /// Contacts with fixed bodies (the table, the room) get twice the frequency, as rapier's
-    /// defaults do.
     pub contact_natural_frequency: f32,
     pub contact_damping_ratio: f32,
     pub grasp: GraspMode,

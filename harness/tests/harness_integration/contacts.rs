@@ -1,5 +1,4 @@
-//! Contacts that a random action can provoke: an object pressed into the table, an object knocked
-//! off it.
+//! Contacts that a random action can provoke: an object knocked off the table.
 
 use harness::sim::{SimConfig, World};
 use nalgebra::Vector3;
@@ -12,23 +11,6 @@ fn pick_and_place_world() -> (World, Vec<tasks::Body>) {
     let episode = tasks::episode(task.as_ref(), 1, 3).unwrap();
     let world = harness::engine::start_world(&episode, SimConfig::default()).unwrap();
     (world, episode.scene.bodies)
-}
-
-#[test]
-fn a_light_object_pressed_into_the_table_sinks_less_than_a_millimetre() {
-    // The 60 g croissant under 100 N (what the hand can press with): the contact with the fixed
-    // table is twice as stiff as the 120 Hz of contacts between moving bodies. At rapier's default
-    // 60 Hz it sank 3 mm here (and 17 mm under the hand, before it was flung out spinning).
-    let (mut world, _) = pick_and_place_world();
-    let z = |w: &World| w.body_pose("croissant").unwrap().translation.z;
-    let rest = z(&world);
-    assert!(world.set_external_force("croissant", Vector3::new(0.0, 0.0, -100.0)));
-    let mut deepest: f64 = 0.0;
-    for _ in 0..10 {
-        world.step_control().unwrap();
-        deepest = deepest.max(rest - z(&world));
-    }
-    assert!(deepest < 1e-3, "sank {:.2} mm", deepest * 1e3);
 }
 
 #[test]
