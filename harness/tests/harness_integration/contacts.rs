@@ -29,8 +29,12 @@ fn an_object_pushed_off_the_table_lands_on_the_floor_and_stops_at_the_wall() {
     }
     let p = world.body_pose("cube").unwrap().translation.vector;
     assert!(p.z < 0.1, "not on the floor: {p:?}");
+    // The side wall's face is at y = 2.2 m; pushed against it the cube sinks in a little (the
+    // soft contact) but stays there.
     assert!(
-        p.y > 0.75 && p.y < 2.2,
+        p.y > 0.75 && p.y < 2.3,
         "not between the table and the wall: {p:?}"
     );
+    let speed = world.body_speed("cube").unwrap();
+    assert!(speed < 0.05, "still moving at {speed:.3} m/s at {p:?}");
 }
