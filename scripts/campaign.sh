@@ -13,7 +13,7 @@
 # training that moved is written to policy/campaign/<name>/ (f16 weights, no optimizer state, no
 # latents: `harness checkpoint --snapshot`), to be committed before the session stops. On a
 # machine without the full state, a stage regenerates the demonstrations from their seeds
-# (checked against the snapshot's data manifest), resumes from the snapshot (AdamW re-warmed over
+# (compared with the snapshot's data manifest: a physics change since can change some), resumes from the snapshot (AdamW re-warmed over
 # 250 steps, `harness train --rewarm`) and encodes the latents again.
 #
 # Learning curves: every kept checkpoint (every 2,000 steps) is scored right after its stage by
@@ -79,13 +79,14 @@ dataset() {
   echo "$dir"
 }
 
-# same_data SNAPSHOT DATA: the regenerated demonstrations are the ones the training learnt from.
-same_data() {
+# data_changes SNAPSHOT DATA: how many of the regenerated demonstrations differ (seed or length)
+# from the ones the training learnt from; 0 when they are the same.
+data_changes() {
   python3 - "$1/data_manifest.json" "$2/manifest.json" <<'EOF'
 import json, sys
-keys = ("dir", "task", "variation", "seed", "steps")
-a, b = ([tuple(e[k] for k in keys) for e in json.load(open(p))["episodes"]] for p in sys.argv[1:])
-sys.exit(0 if a == b else 1)
+keys = ("task", "variation", "seed", "steps")
+a, b = ({tuple(e[k] for k in keys) for e in json.load(open(p))["episodes"]} for p in sys.argv[1:])
+print(len(b - a))
 EOF
 }
 
@@ -164,8 +165,11 @@ for entry in "${trainings[@]}"; do
   if [ -f "$full/train_state.json" ]; then
     resume=(--resume)
   elif [ -f "$snap/snapshot.json" ]; then
-    same_data "$snap" "$dir" || {
-      echo "error: $dir is not the data $snap was trained on (compare their manifests)" >&2; exit 1; }
+    # The same seeds give the same demonstrations unless the physics changed since they were
+    # collected (the expert then succeeds at other steps, or fails other seeds): the training goes
+    # on with the regenerated ones, and says how many differ.
+    changed=$(data_changes "$snap" "$dir")
+    [ "$changed" -eq 0 ] || say "$name: $changed of the regenerated demonstrations in $dir differ from the snapshot's data (a physics change since it was collected); training goes on with them"
     say "$name: no full state here; resuming from the snapshot $snap"
     mkdir -p "$(dirname "$full")"
     cp -r "$snap" "$full"
@@ -213,8 +217,6 @@ status
 [ ${#moved[@]} -eq 0 ] || echo "commit the snapshots: git add $snapshots && git commit -m 'MinD campaign: snapshots at ...'"
 }
 
-case $command in
-  status) status ;;
-  run) stage ;;
-  *) usage ;;
-esac
+# On one line with its exit: bash reads a script as it runs, and an edit of this file during a
+# stage must not make it read on from the old offset.
+case $command in status) status ;; run) stage ;; *) usage ;; esac; exit
