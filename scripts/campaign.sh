@@ -13,8 +13,9 @@
 # training that moved is written to policy/campaign/<name>/ (f16 weights, no optimizer state, no
 # latents: `harness checkpoint --snapshot`), to be committed before the session stops. On a
 # machine without the full state, a stage regenerates the demonstrations from their seeds
-# (compared with the snapshot's data manifest: a physics change since can change some), resumes from the snapshot (AdamW re-warmed over
-# 250 steps, `harness train --rewarm`) and encodes the latents again.
+# (compared with the snapshot's data manifest: a physics change since can change some), resumes
+# from the snapshot (AdamW re-warmed over 250 steps, `harness train --rewarm`) and encodes the
+# latents again.
 #
 # Learning curves: every kept checkpoint (every 2,000 steps) is scored right after its stage by
 # its held-out keyframe error (3 demonstrations per task from --seed 777), one row per step in
