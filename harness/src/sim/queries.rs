@@ -34,10 +34,15 @@ impl WorldView for World {
     }
 
     fn gripper_opening(&self) -> f64 {
-        self.robot
+        // At least 0: closed on nothing, the contact solver can leave the pads a fraction of a
+        // millimetre past each other, an opening no gripper reports (and outside the
+        // observation space's [0, 0.1]).
+        let travel: f64 = self
+            .robot
             .finger_positions(&self.physics.multibody_joints)
             .iter()
-            .sum()
+            .sum();
+        travel.max(0.0)
     }
 
     fn grasped(&self) -> Vec<String> {
@@ -125,7 +130,7 @@ impl World {
             joint_command: self.controller.target,
             tcp_pose: pose_vector(&self.robot.tcp_pose(&self.physics.bodies)),
             tcp_command: pose_vector(&self.commanded_tcp_pose()),
-            gripper_opening: self.robot.finger_positions(joints).iter().sum(),
+            gripper_opening: self.gripper_opening(),
             gripper_open: self.controller.gripper_open,
         }
     }
