@@ -19,6 +19,7 @@
 /// The ML framework MinD is written in.
 pub use burn;
 
+mod adamw_state;
 pub mod autoencoder;
 pub mod config;
 mod dataset;

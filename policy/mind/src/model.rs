@@ -236,7 +236,10 @@ impl ModuleMapper for FillZeros {
             let values = (0..n)
                 .map(|_| 0.02 * gaussian(&mut self.rng) as f32)
                 .collect();
-            from_vec(values, shape, &tensor.device())
+            // A new tensor is no autodiff leaf: without this, the training never updated these
+            // parameters (the output heads and the temporal convolutions stayed at their random
+            // start) until a --resume loaded them from a file.
+            from_vec(values, shape, &tensor.device()).set_require_grad(tensor.is_require_grad())
         })
     }
 }

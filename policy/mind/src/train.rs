@@ -366,6 +366,36 @@ mod tests {
         }
     }
 
+    /// The paths of the parameters that would not be trained.
+    #[derive(Default)]
+    struct Frozen(Vec<String>, Vec<String>);
+
+    impl ModuleVisitor for Frozen {
+        fn enter_module(&mut self, name: &str, _container_type: &str) {
+            self.0.push(name.to_string());
+        }
+
+        fn exit_module(&mut self, _name: &str, _container_type: &str) {
+            self.0.pop();
+        }
+
+        fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
+            if !param.val().is_require_grad() {
+                self.1.push(self.0.join("."));
+            }
+        }
+    }
+
+    #[test]
+    fn every_parameter_of_a_new_training_model_is_trained() {
+        let config = MindConfig::preset("tiny", ActionMode::EePose).unwrap();
+        let device = MindDevice::Cpu.open().unwrap().autodiff();
+        let mind = Mind::random_init_on(config, 3, device).unwrap();
+        let mut frozen = Frozen::default();
+        mind.net.visit(&mut frozen);
+        assert!(frozen.1.is_empty(), "not autodiff leaves: {:?}", frozen.1);
+    }
+
     #[test]
     fn without_the_video_loss_the_unet_is_left_out_and_the_other_terms_are_unchanged() {
         let config = MindConfig::preset("tiny", ActionMode::EeDelta).unwrap();
@@ -392,6 +422,13 @@ mod tests {
             (values, unet.1)
         };
         let full = LossWeights::default();
+        let (total, _) = losses(&mind, &batch, &full, &mut ChaCha8Rng::seed_from_u64(7));
+        let grads = GradientsParams::from_grads(total.backward(), &mind.net);
+        let head = &mind.net.dit.action_head.weight;
+        assert!(
+            grads.get::<2>(head.id).is_some(),
+            "the action head, started from small random values, has no gradient"
+        );
         let (with_video, unet_with) = run(&full);
         let (without, unet_without) = run(&LossWeights { video: 0.0, ..full });
         assert!(with_video.video > 0.0 && unet_with > 0);

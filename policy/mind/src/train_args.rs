@@ -131,6 +131,10 @@ pub struct TrainArgs {
     /// still runs to --steps (how a training longer than a working session is done in stages).
     #[arg(long, value_name = "DURATION", value_parser = parse_duration)]
     pub time_limit: Option<f64>,
+    /// Stop this invocation with a checkpoint once co-training reaches this step (a stage that
+    /// ends at a step chosen in advance); `--resume` goes on to --steps with the same schedule.
+    #[arg(long, value_name = "STEP")]
+    pub pause_at: Option<usize>,
     /// When `--resume` finds no optimizer state (a snapshot, `harness checkpoint --snapshot`):
     /// AdamW's moments start from zero and the learning rate ramps from zero back to the schedule
     /// over this many steps, so that the first steps of a fresh AdamW do not jolt the weights.

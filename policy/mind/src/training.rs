@@ -46,6 +46,8 @@ pub enum TrainEnd {
     TimeLimit,
     /// The caller asked it to stop (a signal); the checkpoint holds the step it got to.
     Stopped,
+    /// `--pause-at` was reached; the checkpoint holds that step.
+    PauseAt,
 }
 
 #[derive(Debug, Serialize, Deserialize)]
@@ -205,18 +207,40 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
         };
         let mind = Mind::load_on(&raw, device.clone())
             .map_err(|e| TrainError::Input(format!("--resume: {e}")))?;
-        if optimizer_path.is_file() {
-            optimizer = optimizer.load(&optimizer_path).map_err(|e| {
-                TrainError::Input(format!("--resume: {}: {e:?}", optimizer_path.display()))
-            })?;
-        } else if args.rewarm > 0 {
+        let restored = match optimizer_path.is_file() {
+            false => 0,
+            true => {
+                let (loaded, matched) = crate::adamw_state::load(
+                    optimizer,
+                    &optimizer_path,
+                    &mind.net,
+                )
+                .map_err(|e| {
+                    TrainError::Input(format!("--resume: {}: {e}", optimizer_path.display()))
+                })?;
+                optimizer = loaded;
+                eprintln!(
+                    "--resume: AdamW's moments restored for {} of the {} parameters from {}{}",
+                    matched.matched,
+                    matched.parameters,
+                    optimizer_path.display(),
+                    match matched.dropped {
+                        0 => String::new(),
+                        n => format!(" ({n} stale entries dropped)"),
+                    }
+                );
+                matched.matched
+            }
+        };
+        if restored == 0 && args.rewarm > 0 {
             let (stage, from) = match state.autoencoder_step < args.autoencoder_steps {
                 true => (1, state.autoencoder_step),
                 false => (2, state.step),
             };
             eprintln!(
-                "--resume: {} has no optimizer state (a snapshot): AdamW starts afresh and the \
-                 learning rate ramps back to the schedule over {} steps (--rewarm)",
+                "--resume: {} has no optimizer state for these parameters (a snapshot): AdamW \
+                 starts afresh and the learning rate ramps back to the schedule over {} steps \
+                 (--rewarm)",
                 args.out.display(),
                 args.rewarm
             );
@@ -483,7 +507,10 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
         }
         let keep = args.keep_every > 0 && state.step % args.keep_every == 0;
         let end = match state.step < args.steps {
-            true => pause(seconds),
+            true => pause(seconds).or(match args.pause_at {
+                Some(at) if state.step >= at => Some(TrainEnd::PauseAt),
+                _ => None,
+            }),
             false => None,
         };
         let due = state.step % args.checkpoint_every == 0 || state.step == args.steps;
@@ -544,6 +571,7 @@ fn report_video_share(
 fn paused(end: TrainEnd, state: &TrainState, args: &TrainArgs) -> TrainEnd {
     let why = match end {
         TrainEnd::TimeLimit => "--time-limit reached",
+        TrainEnd::PauseAt => "--pause-at reached",
         _ => "asked to stop",
     };
     println!(

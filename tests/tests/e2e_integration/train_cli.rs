@@ -34,7 +34,7 @@ pub(crate) fn log_all(dir: &Path) -> Vec<Vec<f64>> {
 
 /// The tensors of a safetensors file by name, as their raw bytes (the header's order, and so the
 /// file's bytes, change from one save to the next).
-fn tensors(path: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+pub(crate) fn tensors(path: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     let bytes = std::fs::read(path).unwrap();
     let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
     let header: serde_json::Map<String, serde_json::Value> =

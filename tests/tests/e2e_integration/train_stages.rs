@@ -1,7 +1,8 @@
 //! A training in stages, as a campaign longer than one working session runs it: `--time-limit`
 //! and SIGTERM stop it with a checkpoint at the step reached, `harness checkpoint --snapshot`
-//! makes the folder small enough to commit, and `--resume` goes on from the snapshot with a fresh
-//! AdamW whose learning rate ramps back to the schedule (`--rewarm`).
+//! makes the folder small enough to commit, `--resume` from the full state goes on with AdamW's
+//! moments as if never stopped, and from the snapshot with a fresh AdamW whose learning rate
+//! ramps back to the schedule (`--rewarm`).
 
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -10,7 +11,7 @@ use std::time::Duration;
 use e2e::{harness, harness_bin, run_ok, stderr, stdout};
 
 use crate::faults_cli::signal_when;
-use crate::train_cli::{copy_dir, log};
+use crate::train_cli::{copy_dir, log, tensors};
 
 fn state_step(dir: &Path) -> usize {
     let state: serde_json::Value =
@@ -46,6 +47,49 @@ pub(crate) fn stages_and_snapshots(train: &[&str], ckpt: &Path, tmp: &Path) {
         all
     };
     let call = |argv: &[String]| harness(&argv.iter().map(String::as_str).collect::<Vec<_>>());
+
+    // --pause-at, then --resume: AdamW's moments carry over (burn's record of them is keyed by
+    // parameter ids that each process draws anew), so a training paused and resumed logs the same
+    // bits and ends with the same weights as one that went straight through.
+    let straight = tmp.join("straight");
+    let paused = tmp.join("paused");
+    copy_dir(ckpt, &straight);
+    copy_dir(ckpt, &paused);
+    let output = call(&args(&straight, &["--steps", "36", "--resume"]));
+    assert!(output.status.success(), "{}", stderr(&output));
+    let output = call(&args(
+        &paused,
+        &["--steps", "36", "--resume", "--pause-at", "32"],
+    ));
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stdout(&output).contains(
+            "paused (--pause-at reached) at autoencoder step 6/6 and co-training step 32/36"
+        ),
+        "{}",
+        stdout(&output)
+    );
+    let output = call(&args(&paused, &["--steps", "36", "--resume"]));
+    assert!(output.status.success(), "{}", stderr(&output));
+    assert!(
+        stderr(&output).contains("AdamW's moments restored for"),
+        "{}",
+        stderr(&output)
+    );
+    let bits = |dir: &Path| -> Vec<Vec<u64>> {
+        log(dir)[28..]
+            .iter()
+            .map(|r| r[1..8].iter().map(|v| v.to_bits()).collect())
+            .collect()
+    };
+    assert_eq!(bits(&paused).len(), 8);
+    assert_eq!(bits(&paused), bits(&straight), "steps 29 to 36");
+    for file in ["model.safetensors", "resume/model.safetensors"] {
+        assert!(
+            tensors(&paused.join(file)) == tensors(&straight.join(file)),
+            "{file} differs after the pause"
+        );
+    }
 
     // --time-limit: the invocation stops by itself with a checkpoint at the step it reached.
     let stage = tmp.join("stage");
