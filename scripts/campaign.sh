@@ -32,12 +32,13 @@ snapshots=policy/campaign
 # name | dataset | steps | options of its own, in the order they train. Shared: the recipe of
 # the README's 30,000-step action-only model (lr 3e-4, warmup 500, one latent variant), with an
 # autoencoder stage of 300 steps warmed up over 30 (that recipe's 100 steps under a 500-step
-# warmup never reached --lr: reconstruction 0.157 against 0.028). The action-only model goes
-# first: it is the cheapest (about 40 min), and the full model is then measured against a
-# finished baseline.
+# warmup never reached --lr: reconstruction 0.157 against 0.028). The full model goes first: it
+# was half-way when the action-only model had to be trained again (until 71bf3e0 a fresh
+# training never updated its output heads; the full model's first resume, at autoencoder step 7,
+# had made them trainable).
 trainings=(
-  "action-only|rlbench|30000|--ablation action-only"
   "mind|rlbench|30000|--video-every 4"
+  "action-only|rlbench|30000|--ablation action-only"
   "real|real|12000|--video-every 4"
 )
 common=(--config tiny --batch 16 --lr 3e-4 --warmup 500 --autoencoder-steps 300

@@ -150,6 +150,8 @@ impl DemoWriter {
         mode: ActionMode,
         control_dt: f64,
     ) -> Result<DemoWriter, String> {
+        // The folder itself too: a demonstration without cameras has no image folders.
+        std::fs::create_dir_all(dir).map_err(|e| io(dir, e))?;
         for camera in cameras {
             let d = dir.join(camera);
             std::fs::create_dir_all(&d).map_err(|e| io(&d, e))?;

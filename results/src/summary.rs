@@ -231,10 +231,13 @@ impl Summary {
     }
 }
 
-/// A policy's rate for the terminal table: `-` where the policy takes under a microsecond per
-/// action (a scripted policy, whose rate would only measure the clock), or none was measured.
+/// The fastest policy rate a record keeps: above it (under a microsecond per action, a scripted
+/// policy) the rate would only measure the clock, and the record says NaN instead.
+pub const MEASURABLE_POLICY_HZ: f64 = 1e6;
+
+/// A policy's rate for the terminal table: `-` where none was measured.
 pub fn policy_rate(hz: f64) -> String {
-    if hz.is_finite() && hz <= 1e6 {
+    if hz.is_finite() && hz <= MEASURABLE_POLICY_HZ {
         format!("{hz:.1}")
     } else {
         "-".to_string()

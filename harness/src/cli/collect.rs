@@ -78,17 +78,25 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         appearance: config.appearance.name().to_string(),
         episodes: Vec::new(),
     };
-    let gpu = crate::render::gpu::open(None).map_err(|e| {
-        Failure::Negative(format!(
-            "cannot render the cameras ({e}); install a GPU driver or Mesa"
-        ))
-    })?;
+    // Demonstrations without images (`--cameras none`) need no GPU.
+    let renderer = match cameras.is_empty() {
+        true => None,
+        false => {
+            let gpu = crate::render::gpu::open(None).map_err(|e| {
+                Failure::Negative(format!(
+                    "cannot render the cameras ({e}); install a GPU driver or Mesa, or collect \
+                     with --cameras none"
+                ))
+            })?;
+            Some(crate::render::Renderer::with_options(
+                gpu,
+                crate::render::RenderOptions::for_appearance(config.appearance),
+            ))
+        }
+    };
     let mut env = Env::new(
         EpisodeConfig::for_task(tasks::all()[0].as_ref(), None),
-        Some(crate::render::Renderer::with_options(
-            gpu,
-            crate::render::RenderOptions::for_appearance(config.appearance),
-        )),
+        renderer,
     );
     let mut expert = policy::expert::Expert::new();
     crate::interrupt::on_signals_stop_the_run();
@@ -119,15 +127,15 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
                 )));
             }
             let variation = attempt % task.variations();
-            // Demonstration seeds come from another stream than evaluation seeds (run 1000+).
-            let seed = crate::run::plan::episode_seed(args.seed, name, variation, 1000, attempt);
+            // Demonstration seeds come from another stream than evaluation seeds.
+            let seed = crate::run::plan::demonstration_seed(args.seed, name, variation, attempt);
             attempt += 1;
             let episode = tasks::episode(task.as_ref(), variation, seed).map_err(Failure::Input)?;
             let config = EpisodeConfig {
                 cameras: cameras.clone(),
                 image_size: args.image_size,
                 sim: sim.clone(),
-                force_render: true,
+                force_render: !cameras.is_empty(),
                 ..EpisodeConfig::for_task(task.as_ref(), Some(mode))
             };
             let start = episode_start(task.as_ref(), variation, seed, &episode, &config);

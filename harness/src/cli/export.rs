@@ -87,20 +87,14 @@ fn write(args: ExportArgs) -> Result<(), Failure> {
     use std::io::IsTerminal;
 
     let Format::Lerobot = args.format;
-    let action_mode = match &args.action_mode {
-        None => None,
-        Some(name) => Some(
-            policy::ActionMode::ALL
-                .into_iter()
-                .find(|m| m.name() == name)
-                .ok_or_else(|| {
-                    Failure::Input(format!(
-                        "--action-mode {name}: not an action mode (joint_velocity, \
-                         joint_position, joint_position_delta, ee_delta, ee_pose)"
-                    ))
-                })?,
-        ),
-    };
+    let action_mode = args
+        .action_mode
+        .as_deref()
+        .map(|name| {
+            crate::run::config::parse_action_mode(name)
+                .map_err(|e| Failure::Input(format!("--action-mode {name}: {e}")))
+        })
+        .transpose()?;
     let options = ExportOptions {
         version: match args.lerobot_version {
             LerobotVersion::V30 => Version::V30,

@@ -6,9 +6,11 @@ use std::path::PathBuf;
 
 use clap::Args;
 use mind::device::MindDevice;
+use policy::ActionMode;
 
 use crate::failure::Failure;
 use crate::run::args::RunArgs;
+use crate::run::config::PolicySpec;
 use crate::serve::ServeConfig;
 
 #[derive(Debug, Args, Clone)]
@@ -23,7 +25,8 @@ pub struct ServeArgs {
     /// MinD's checkpoint folder [default: the shipped tiny checkpoint].
     #[arg(long, value_name = "DIR")]
     pub checkpoint: Option<PathBuf>,
-    /// MinD with random weights (timing and plumbing only).
+    /// MinD with random weights (timing and plumbing only), drawn from seed 0 for every
+    /// connection.
     #[arg(long, conflicts_with = "checkpoint")]
     pub random_init: bool,
     /// The preset --random-init builds.
@@ -91,6 +94,15 @@ pub fn serve(args: ServeArgs) -> Result<(), Failure> {
             })
             .transpose()?,
     };
+    if config.policy == PolicySpec::Expert {
+        if let Some(mode) = config.action_mode.filter(|m| *m != ActionMode::EePose) {
+            return Err(Failure::Input(format!(
+                "--action-mode {}: the expert answers with its plan's ee_pose keyframes only; \
+                 leave --action-mode out (or give ee_pose)",
+                mode.name()
+            )));
+        }
+    }
     if config.max_connections == 0 {
         return Err(Failure::Input(
             "--max-connections must be at least 1".into(),

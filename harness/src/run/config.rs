@@ -280,12 +280,23 @@ pub fn parse_action_mode(name: &str) -> Result<ActionMode, Failure> {
         })
 }
 
-/// A `--cameras` list: comma-separated names, or `none`.
-pub fn parse_cameras(list: &str) -> Vec<String> {
-    match list.trim() {
+/// A `--cameras` list: comma-separated names, or `none`; each name once, and no more than the
+/// renderer draws at once.
+pub fn parse_cameras(list: &str) -> Result<Vec<String>, String> {
+    let cameras: Vec<String> = match list.trim() {
         "none" | "" => Vec::new(),
         list => list.split(',').map(|c| c.trim().to_string()).collect(),
+    };
+    for (i, camera) in cameras.iter().enumerate() {
+        if cameras[..i].contains(camera) {
+            return Err(format!("'{camera}' is listed twice"));
+        }
     }
+    let most = crate::render::pipelines::MAX_CAMERAS;
+    if cameras.len() > most {
+        return Err(format!("at most {most} cameras, got {}", cameras.len()));
+    }
+    Ok(cameras)
 }
 
 pub fn parse_grasp(name: &str) -> Result<GraspMode, Failure> {
@@ -315,7 +326,9 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
                 .map_err(|e| Failure::Input(format!("--action-mode {name}: {e}")))
         })
         .transpose()?;
-    let cameras = parse_cameras(args.cameras.as_deref().unwrap_or("front,wrist"));
+    let list = args.cameras.as_deref().unwrap_or("front,wrist");
+    let cameras =
+        parse_cameras(list).map_err(|e| Failure::Input(format!("--cameras {list}: {e}")))?;
     let image_size = args.image_size.unwrap_or(128);
     if image_size == 0 || image_size > 2048 {
         return Err(Failure::Input(format!(
@@ -485,22 +498,18 @@ pub fn resolve_policy(args: &RunArgs) -> Result<PolicySpec, Failure> {
         (args.policy_timeout.is_some(), "--policy-timeout"),
         (args.obs_keys.is_some(), "--obs-keys"),
     ];
-    let refuse = |flags: &[(bool, &str)]| match flags.iter().find(|(given, _)| *given) {
+    let refuse = |owner: &str, flags: &[(bool, &str)]| match flags.iter().find(|(given, _)| *given)
+    {
         Some((_, flag)) => Err(Failure::Input(format!(
-            "{flag}: only --policy {} takes it, not {name}",
-            if flags[0].1 == "--checkpoint" {
-                "mind"
-            } else {
-                "remote"
-            }
+            "{flag}: only --policy {owner} takes it, not {name}"
         ))),
         None => Ok(()),
     };
     if name != "mind" {
-        refuse(&only_mind)?;
+        refuse("mind", &only_mind)?;
     }
     if name != "remote" {
-        refuse(&only_remote)?;
+        refuse("remote", &only_remote)?;
     }
     match name {
         "expert" => Ok(PolicySpec::Expert),

@@ -48,11 +48,15 @@ pub struct Evaluation {
     /// Episodes already finished there (`--resume`).
     pub done: Vec<EpisodeRecord>,
     pub started_utc: String,
+    /// Whether [`Evaluation::new`] created `out`: a run refused before its first episode removes
+    /// the folder again, so that it leaves nothing behind.
+    created_out: bool,
 }
 
 impl Evaluation {
     /// A new run of `config` in the fresh folder `out` (created here).
     pub fn new(config: RunConfig, out: PathBuf, workers: usize) -> Result<Evaluation, Failure> {
+        let created_out = !out.exists();
         output::create(&out)?;
         Ok(Evaluation {
             config,
@@ -61,6 +65,7 @@ impl Evaluation {
             workers,
             done: Vec::new(),
             started_utc: output::utc_now().1,
+            created_out,
         })
     }
 
@@ -74,6 +79,7 @@ impl Evaluation {
             out: dir.to_path_buf(),
             workers,
             started_utc: file.started_utc,
+            created_out: false,
         })
     }
 }
@@ -117,10 +123,22 @@ pub fn pending(eval: &Evaluation) -> Result<(Vec<PlannedEpisode>, Vec<PlannedEpi
 /// then the summary. A planned episode left without a record is an error, never silence.
 pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
     let (config, out) = (&eval.config, &eval.out);
-    let (planned, todo) = pending(eval)?;
-    let reads_images = workers::preflight(config, &planned)?;
-    let rendering = workers::renders(config, reads_images);
-    let adapter = workers::probe_renderer(rendering)?;
+    let checked = pending(eval).and_then(|(planned, todo)| {
+        let reads_images = workers::preflight(config, &planned)?;
+        let rendering = workers::renders(config, reads_images);
+        let adapter = workers::probe_renderer(rendering)?;
+        Ok((planned, todo, rendering, adapter))
+    });
+    let (planned, todo, rendering, adapter) = match checked {
+        Ok(checked) => checked,
+        Err(refused) => {
+            if eval.created_out {
+                // Empty still: remove_dir leaves a folder that holds anything.
+                let _ = std::fs::remove_dir(out);
+            }
+            return Err(refused);
+        }
+    };
     let run_file = output::RunFile {
         format: output::FORMAT.to_string(),
         config: config.clone(),

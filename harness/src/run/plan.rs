@@ -16,8 +16,28 @@ pub struct PlannedEpisode {
     pub max_steps: usize,
 }
 
-/// The seed of one episode: FNV-1a over its coordinates, finished with SplitMix64.
+/// The run index of the hash that demonstrations (`harness collect`) draw their seeds from.
+pub const DEMONSTRATION_RUN: usize = 1000;
+
+/// The seed of demonstration attempt `attempt` of `task`'s `variation`.
+pub fn demonstration_seed(base: u64, task: &str, variation: usize, attempt: usize) -> u64 {
+    seed_hash(base, task, variation, DEMONSTRATION_RUN, attempt)
+}
+
+/// The seed of one evaluation episode. Runs from [`DEMONSTRATION_RUN`] on skip that index, so
+/// that no evaluation (`--runs 1001` or more) replays a training demonstration's seed; runs
+/// below it keep the seeds they always had.
 pub fn episode_seed(base: u64, task: &str, variation: usize, run: usize, trial: usize) -> u64 {
+    let run = if run >= DEMONSTRATION_RUN {
+        run + 1
+    } else {
+        run
+    };
+    seed_hash(base, task, variation, run, trial)
+}
+
+/// FNV-1a over an episode's coordinates, finished with SplitMix64.
+fn seed_hash(base: u64, task: &str, variation: usize, run: usize, trial: usize) -> u64 {
     let mut hash: u64 = 0xcbf2_9ce4_8422_2325;
     let mut feed = |bytes: &[u8]| {
         for &b in bytes {
@@ -113,6 +133,24 @@ pub fn plan(config: &RunConfig, shard: Option<Shard>) -> Result<Vec<PlannedEpiso
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn no_evaluation_episode_replays_a_demonstration_seed() {
+        let demos: Vec<u64> = (0..50)
+            .map(|attempt| demonstration_seed(0, "close_box", 0, attempt))
+            .collect();
+        for run in 0..1100 {
+            for trial in 0..50 {
+                let seed = episode_seed(0, "close_box", 0, run, trial);
+                assert!(!demos.contains(&seed), "run {run} trial {trial}");
+            }
+        }
+        // The seeds of runs below the demonstrations' index are the ones they always were.
+        assert_eq!(
+            episode_seed(7, "close_box", 1, 999, 3),
+            seed_hash(7, "close_box", 1, 999, 3)
+        );
+    }
 
     #[test]
     fn seeds_depend_on_every_coordinate_and_nothing_else() {

@@ -146,7 +146,10 @@ fn record(
         perturbation: config.perturb.to_string(),
         sim_time_s: result.sim_time,
         wall_time_s: result.wall_time,
-        policy_hz: rate(result.policy_seconds),
+        // Under a microsecond per action (a scripted policy) the rate would measure the clock.
+        policy_hz: Some(rate(result.policy_seconds))
+            .filter(|hz| *hz <= results::summary::MEASURABLE_POLICY_HZ)
+            .unwrap_or(f64::NAN),
         control_hz: rate(loop_seconds),
         sim_ms_per_step: per_step(result.physics_seconds, result.steps),
         render_ms_per_step: per_step(result.render_seconds, result.steps),

@@ -238,9 +238,9 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                 false => (2, state.step),
             };
             eprintln!(
-                "--resume: {} has no optimizer state for these parameters (a snapshot): AdamW \
-                 starts afresh and the learning rate ramps back to the schedule over {} steps \
-                 (--rewarm)",
+                "--resume: {} has no optimizer state (a snapshot), or none for these \
+                 parameters: AdamW starts afresh and the learning rate ramps back to the \
+                 schedule over {} steps (--rewarm)",
                 args.out.display(),
                 args.rewarm
             );

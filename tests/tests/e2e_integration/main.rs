@@ -10,6 +10,7 @@ mod mind_cli;
 mod readme;
 mod record_cli;
 mod remote_cli;
+mod review_defects;
 mod robot_cli;
 mod robustness_cli;
 mod run_cli;

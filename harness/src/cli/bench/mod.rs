@@ -27,7 +27,7 @@ pub enum BenchCommand {
     Episode(episode::EpisodeBenchArgs),
     /// MinD's latency per call split into LoDiff-Visual, DiffMatcher and HiDiff-Policy, with
     /// parameter counts and the policy rates with a full re-plan every step and with chunks:
-    /// `harness bench policy --policy mind --config tiny|small|base`.
+    /// `harness bench policy --config tiny|small|base`.
     Policy(policy::PolicyBenchArgs),
     /// Whole sweeps as users run them (`harness run --task all --trials 25 --workers 2`): the
     /// expert, the expert recording MCAP, and MinD, each in its own process; wall time,

@@ -13,9 +13,6 @@ use crate::failure::Failure;
 
 #[derive(Debug, Args)]
 pub struct PolicyBenchArgs {
-    /// The policy to time (MinD is the only in-process network).
-    #[arg(long, default_value = "mind")]
-    pub policy: String,
     /// The preset, built with random weights: tiny, small (MinD-S, DiT-S) or base (MinD-B, DiT-B).
     #[arg(long, default_value = "tiny", conflicts_with = "checkpoint")]
     pub config: String,
@@ -43,13 +40,6 @@ pub struct PolicyBenchArgs {
 }
 
 pub fn bench_policy(args: &PolicyBenchArgs) -> Result<(), Failure> {
-    if args.policy != "mind" {
-        return Err(Failure::Input(format!(
-            "--policy {}: bench policy times MinD's networks; `harness bench episode` times the \
-             whole loop of the expert",
-            args.policy
-        )));
-    }
     if args.calls == 0 {
         return Err(Failure::Input("--calls must be at least 1".into()));
     }
