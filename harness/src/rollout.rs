@@ -238,33 +238,87 @@ pub struct ExpertOutcome {
 }
 
 /// Runs the expert in the task's own action mode ([`Task::default_action_mode`]).
-pub fn run_expert(task: &dyn Task, episode: &Episode, config: SimConfig) -> ExpertOutcome {
-    run_expert_in(task, episode, config, task.default_action_mode())
+pub fn run_expert(
+    task: &dyn Task,
+    variation: usize,
+    seed: u64,
+    config: SimConfig,
+) -> Result<ExpertOutcome, String> {
+    run_expert_in(task, variation, seed, config, task.default_action_mode())
 }
 
-/// Runs the scripted expert ([`policy::expert::Expert`]) without cameras, stopping at the first
-/// success: in `ee_pose` its keyframes one action each, in `ee_delta` the same keyframes followed
-/// step by step, for at most the task's step limit in the mode.
-pub fn run_expert_in(
+/// The episode `(variation, seed)` of `task` and the start the expert is told, without cameras.
+fn expert_episode(
     task: &dyn Task,
-    episode: &Episode,
+    variation: usize,
+    seed: u64,
     config: SimConfig,
     mode: ActionMode,
-) -> ExpertOutcome {
+) -> Result<(Episode, EpisodeConfig, EpisodeStart), String> {
+    let episode = tasks::episode(task, variation, seed)?;
     let config = EpisodeConfig {
         sim: config,
         image_size: 0,
         ..EpisodeConfig::for_task(task, Some(mode))
     };
-    let start = episode_start(task, 0, 0, episode, &config);
+    let start = episode_start(task, variation, seed, &episode, &config);
+    Ok((episode, config, start))
+}
+
+/// Runs the scripted expert ([`policy::expert::Expert`]) on episode `(variation, seed)` without
+/// cameras, stopping at the first success: in `ee_pose` its keyframes one action each, in
+/// `ee_delta` the same keyframes followed step by step, for at most the task's step limit in the
+/// mode.
+pub fn run_expert_in(
+    task: &dyn Task,
+    variation: usize,
+    seed: u64,
+    config: SimConfig,
+    mode: ActionMode,
+) -> Result<ExpertOutcome, String> {
+    let (episode, config, start) = expert_episode(task, variation, seed, config, mode)?;
     let mut env = Env::new(config, None);
     let mut expert = policy::expert::Expert::new();
-    let result = rollout(&mut env, episode.clone(), &start, &mut expert, &mut []);
-    ExpertOutcome {
+    let result = rollout(&mut env, episode, &start, &mut expert, &mut []);
+    Ok(ExpertOutcome {
         success: result.success_once,
         actions: result.steps,
         control_steps: result.control_steps,
         progress: result.progress,
         error: result.error,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::expert_episode;
+    use crate::sim::SimConfig;
+    use policy::ActionMode;
+
+    #[test]
+    fn the_expert_is_told_the_episode_it_runs() {
+        let task = tasks::find("close_box").unwrap();
+        let (episode, _, start) = expert_episode(
+            task.as_ref(),
+            0,
+            7,
+            SimConfig::default(),
+            ActionMode::EePose,
+        )
+        .unwrap();
+        assert_eq!((start.variation, start.seed), (0, 7));
+        let built = tasks::episode(task.as_ref(), 0, 7).unwrap();
+        assert_eq!(episode.instruction, built.instruction);
+        assert_eq!(episode.expert, built.expert);
+        let task = tasks::find("pick_and_place").unwrap();
+        let (_, _, start) = expert_episode(
+            task.as_ref(),
+            1,
+            3,
+            SimConfig::default(),
+            ActionMode::EeDelta,
+        )
+        .unwrap();
+        assert_eq!((start.variation, start.seed), (1, 3));
     }
 }

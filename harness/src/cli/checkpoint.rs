@@ -145,7 +145,8 @@ pub fn checkpoint(args: CheckpointArgs) -> Result<(), Failure> {
         } else {
             out.join(dir.file_name().expect("a subfolder has a name"))
         };
-        mind.save_as(&target, dtype).map_err(input)?;
+        mind.save_as(&target, dtype)
+            .map_err(|e| Failure::Io(e.to_string()))?;
         copy_records(dir, &target)?;
         total += std::fs::metadata(target.join(WEIGHTS_FILE))
             .map(|m| m.len())

@@ -65,8 +65,12 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         ..Default::default()
     })?;
     let (tasks, forced_mode, cameras) = (&config.tasks, config.action_mode, &config.cameras);
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| Failure::Input(format!("--out {}: {e}", args.out.display())))?;
+    std::fs::create_dir_all(&args.out).map_err(|e| {
+        Failure::Io(format!(
+            "--out {}: cannot create it: {e}",
+            args.out.display()
+        ))
+    })?;
     let sim = SimConfig::default();
     let mut manifest = Manifest {
         format: FORMAT.into(),
@@ -99,7 +103,7 @@ pub fn collect(args: CollectArgs) -> Result<(), Failure> {
         renderer,
     );
     let mut expert = policy::expert::Expert::new();
-    crate::interrupt::on_signals_stop_the_run();
+    let _signals = crate::interrupt::on_signals_stop_the_run();
     let stopped = |signal: i32, manifest: &Manifest| {
         Failure::Interrupted(
             signal,

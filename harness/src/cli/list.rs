@@ -41,36 +41,41 @@ pub fn find_variation(task: &dyn tasks::Task, variation: &str) -> Result<usize, 
     tasks::find_variation(task, variation).map_err(Failure::Input)
 }
 
+/// One task's listing; a variation that cannot be built is an error naming it.
+fn listing(task: &dyn tasks::Task) -> Result<TaskListing, Failure> {
+    let episode = |v: usize| tasks::episode(task, v, 0).map_err(Failure::Negative);
+    let mut variations = Vec::new();
+    for v in 0..task.variations() {
+        variations.push(VariationListing {
+            index: v,
+            name: task.variation_name(v),
+            instructions: task.instructions(v).to_vec(),
+            success: episode(v)?.success.iter().map(|c| c.describe()).collect(),
+        });
+    }
+    Ok(TaskListing {
+        name: task.name(),
+        suite: task.suite().name(),
+        default_action_mode: task.default_action_mode().name(),
+        cameras: episode(0)?
+            .scene
+            .cameras
+            .iter()
+            .map(|c| c.name.clone())
+            .collect(),
+        variations,
+        step_limits: ActionMode::ALL
+            .iter()
+            .map(|m| (m.name(), task.step_limit(*m)))
+            .collect(),
+    })
+}
+
 pub fn list(args: ListArgs) -> Result<(), Failure> {
-    let listings: Vec<TaskListing> = tasks::all()
+    let listings = tasks::all()
         .iter()
-        .map(|task| {
-            let episode = |v| tasks::episode(task.as_ref(), v, 0).expect("the variation exists");
-            TaskListing {
-                name: task.name(),
-                suite: task.suite().name(),
-                default_action_mode: task.default_action_mode().name(),
-                cameras: episode(0)
-                    .scene
-                    .cameras
-                    .iter()
-                    .map(|c| c.name.clone())
-                    .collect(),
-                variations: (0..task.variations())
-                    .map(|v| VariationListing {
-                        index: v,
-                        name: task.variation_name(v),
-                        instructions: task.instructions(v).to_vec(),
-                        success: episode(v).success.iter().map(|c| c.describe()).collect(),
-                    })
-                    .collect(),
-                step_limits: ActionMode::ALL
-                    .iter()
-                    .map(|m| (m.name(), task.step_limit(*m)))
-                    .collect(),
-            }
-        })
-        .collect();
+        .map(|task| listing(task.as_ref()))
+        .collect::<Result<Vec<TaskListing>, Failure>>()?;
     if args.json {
         println!(
             "{}",
@@ -110,4 +115,38 @@ pub fn list(args: ListArgs) -> Result<(), Failure> {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::listing;
+    use robots::random::ChaCha8Rng;
+    use tasks::Episode;
+
+    /// A task whose scene cannot be built.
+    struct Unbuildable;
+
+    impl tasks::Task for Unbuildable {
+        fn name(&self) -> &'static str {
+            "unbuildable"
+        }
+
+        fn instructions(&self, _: usize) -> &'static [&'static str] {
+            &["do nothing"]
+        }
+
+        fn build(&self, _: &mut ChaCha8Rng, _: usize) -> Result<Episode, String> {
+            Err("no room for the table".into())
+        }
+    }
+
+    #[test]
+    fn a_task_that_cannot_be_built_is_an_error_naming_it() {
+        let error = listing(&Unbuildable).err().expect("an error, not a panic");
+        assert_eq!(
+            error.to_string(),
+            "unbuildable variation 0 seed 0: the scene cannot be built: no room for the table"
+        );
+        assert!(listing(tasks::all()[0].as_ref()).is_ok());
+    }
 }

@@ -6,7 +6,7 @@ use std::time::Instant;
 use clap::{Args, ValueEnum};
 use serde::Serialize;
 
-use crate::failure::{input, Failure};
+use crate::failure::Failure;
 use crate::render::{self, CameraRequest, Outputs, Renderer};
 use crate::sim::{scenes, SimConfig, World};
 
@@ -238,7 +238,7 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         )));
     };
     std::fs::create_dir_all(&args.out)
-        .map_err(|e| Failure::Input(format!("cannot create {}: {e}", args.out.display())))?;
+        .map_err(|e| Failure::Io(format!("cannot create {}: {e}", args.out.display())))?;
     let gpu = render::gpu::open(None).map_err(|e| Failure::Negative(e.to_string()))?;
     let mut renderer = Renderer::with_options(gpu, options);
     renderer
@@ -260,21 +260,21 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         let name = &frame.camera.name;
         let path = |kind: &str| args.out.join(format!("{name}_{kind}.png"));
         results::png::write_rgb(&path("rgb"), w, h, frame.rgb.as_deref().unwrap_or_default())
-            .map_err(input)?;
+            .map_err(|e| Failure::io(&path("rgb"), e))?;
         results::png::write_depth_mm(
             &path("depth"),
             w,
             h,
             frame.depth.as_deref().unwrap_or_default(),
         )
-        .map_err(input)?;
+        .map_err(|e| Failure::io(&path("depth"), e))?;
         results::png::write_segmentation(
             &path("segmentation"),
             w,
             h,
             frame.segmentation.as_deref().unwrap_or_default(),
         )
-        .map_err(input)?;
+        .map_err(|e| Failure::io(&path("segmentation"), e))?;
         println!("{}", path("rgb").display());
     }
     let labels: serde_json::Map<String, serde_json::Value> = renderer
@@ -294,10 +294,11 @@ pub fn render(args: RenderArgs) -> Result<(), Failure> {
         })
         .collect();
     let meta = serde_json::json!({ "segmentation_ids": labels, "cameras": cameras, "adapter": renderer.adapter() });
+    let scene = args.out.join("scene.json");
     std::fs::write(
-        args.out.join("scene.json"),
+        &scene,
         serde_json::to_string_pretty(&meta).expect("serialisable"),
     )
-    .map_err(input)?;
+    .map_err(|e| Failure::io(&scene, e))?;
     Ok(())
 }

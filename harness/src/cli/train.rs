@@ -22,11 +22,12 @@ pub fn train(mut args: TrainArgs) -> Result<(), Failure> {
         }
     }
     // SIGINT or SIGTERM: the training stops after the step it is in, with a checkpoint there.
-    crate::interrupt::on_signals_stop_the_run();
+    let _signals = crate::interrupt::on_signals_stop_the_run();
     let stop = || crate::interrupt::requested().is_some();
     let out = args.out.clone();
     let end = mind::training::train(args, &stop).map_err(|e| match e {
         TrainError::Input(m) => Failure::Input(m),
+        TrainError::Io(m) => Failure::Io(m),
         TrainError::Negative(m) => Failure::Negative(m),
     })?;
     match (end, crate::interrupt::requested()) {

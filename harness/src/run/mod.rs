@@ -152,7 +152,7 @@ pub fn execute(eval: &Evaluation) -> Result<Outcome, Failure> {
         merged_from: Vec::new(),
     };
     output::write_json(&out.join("run.json"), &run_file)?;
-    crate::interrupt::on_signals_stop_the_run();
+    let _signals = crate::interrupt::on_signals_stop_the_run();
     let began = std::time::Instant::now();
     let fresh = workers::run_all(config, rendering, &todo, eval.workers, out, &eval.done)?;
     let wall_seconds = began.elapsed().as_secs_f64();

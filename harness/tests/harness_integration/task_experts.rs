@@ -12,8 +12,7 @@ const TRIALS: u64 = 25;
 fn solved(task: &dyn tasks::Task, variation: usize, config: &SimConfig, mode: ActionMode) -> usize {
     let mut failures = Vec::new();
     for seed in 0..TRIALS {
-        let episode = tasks::episode(task, variation, seed).unwrap();
-        let outcome = run_expert_in(task, &episode, config.clone(), mode);
+        let outcome = run_expert_in(task, variation, seed, config.clone(), mode).unwrap();
         if !outcome.success {
             failures.push((seed, outcome));
         }
@@ -94,17 +93,18 @@ fn pick_and_place_is_solved_with_a_physical_grasp() {
 #[test]
 fn the_expert_refuses_modes_it_cannot_act_in() {
     let task = tasks::find("wipe_whiteboard").unwrap();
-    let episode = tasks::episode(task.as_ref(), 0, 0).unwrap();
     let outcome = run_expert_in(
         task.as_ref(),
-        &episode,
+        0,
+        0,
         SimConfig::default(),
         ActionMode::JointVelocity,
-    );
+    )
+    .unwrap();
     assert!(!outcome.success);
     assert!(outcome.error.unwrap().contains("joint_velocity"));
     // The default mode reports the wiped fraction as progress.
-    let outcome = run_expert(task.as_ref(), &episode, SimConfig::default());
+    let outcome = run_expert(task.as_ref(), 0, 0, SimConfig::default()).unwrap();
     assert!(outcome.success, "{outcome:?}");
     assert!(outcome.progress.unwrap() >= 1.0 - 1e-12);
 }

@@ -74,7 +74,7 @@ impl Sampler<'_> {
 
     /// Writes the cache (to a temporary file, then renamed: a killed run leaves no half file).
     pub fn save_latents(&self, path: &Path, key: &str) -> Result<(), TrainError> {
-        let error = |e: std::io::Error| TrainError::Input(format!("{}: {e}", path.display()));
+        let error = |e: std::io::Error| TrainError::Io(format!("{}: {e}", path.display()));
         let partial = path.with_extension("partial");
         let mut out = BufWriter::new(File::create(&partial).map_err(error)?);
         out.write_all(MAGIC).map_err(error)?;

@@ -28,10 +28,13 @@ pub use crate::train_args::{parse_duration, Ablation, TrainArgs};
 /// Why a training did not run or stopped.
 #[derive(Debug, thiserror::Error)]
 pub enum TrainError {
-    /// The options or the data cannot be used (or an output cannot be written); the message
-    /// names which.
+    /// The options or the data cannot be used; the message names which.
     #[error("{0}")]
     Input(String),
+    /// An output (the log, a checkpoint, the plot, the latent cache) cannot be written; the
+    /// message names it.
+    #[error("{0}")]
+    Io(String),
     /// The training ran and went wrong (a non-finite loss).
     #[error("{0}")]
     Negative(String),
@@ -253,9 +256,9 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
         (mind, state)
     } else {
         std::fs::create_dir_all(&args.out)
-            .map_err(|e| TrainError::Input(format!("--out {}: {e}", args.out.display())))?;
+            .map_err(|e| TrainError::Io(format!("--out {}: {e}", args.out.display())))?;
         std::fs::write(&log_path, format!("{LOG_HEADER}\n"))
-            .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))?;
+            .map_err(|e| TrainError::Io(format!("{}: {e}", log_path.display())))?;
         // The checkpoint names the demonstrations it learnt from.
         for (i, dir) in args.data.iter().enumerate() {
             let name = match args.data.len() {
@@ -320,7 +323,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
     let mut log = std::fs::OpenOptions::new()
         .append(true)
         .open(&log_path)
-        .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))?;
+        .map_err(|e| TrainError::Io(format!("{}: {e}", log_path.display())))?;
     let mut write_log = |step: usize, lr: f64, v: &LossValues, rate: f64, stage: u8| {
         // A term not computed on this step is an empty field, not a number.
         let term = |x: f64| match x.is_nan() {
@@ -338,7 +341,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
             term(v.kl)
         )
         .and_then(|_| log.flush())
-        .map_err(|e| TrainError::Input(format!("{}: {e}", log_path.display())))
+        .map_err(|e| TrainError::Io(format!("{}: {e}", log_path.display())))
     };
     let reads_frames = weights.use_video || weights.observation_tokens;
     let two_stage = reads_frames && args.autoencoder_steps > 0;
@@ -416,7 +419,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
             false => {
                 sampler.cache_latents(&mind, args.seed)?;
                 std::fs::create_dir_all(args.out.join(RESUME_DIR)).map_err(|e| {
-                    TrainError::Input(format!("{}: {e}", args.out.join(RESUME_DIR).display()))
+                    TrainError::Io(format!("{}: {e}", args.out.join(RESUME_DIR).display()))
                 })?;
                 sampler.save_latents(&cache_path, &key)?;
                 "encoded"
@@ -612,7 +615,7 @@ fn trim_log(path: &Path, state: &TrainState) -> Result<(), TrainError> {
 /// Copies the checkpoint just saved in `out` (what `--checkpoint` reads) to `out/steps/<step>`.
 fn keep_checkpoint(out: &Path, step: usize) -> Result<(), TrainError> {
     let dir = out.join(KEPT_DIR).join(format!("{step:06}"));
-    let error = |e: std::io::Error| TrainError::Input(format!("{}: {e}", dir.display()));
+    let error = |e: std::io::Error| TrainError::Io(format!("{}: {e}", dir.display()));
     std::fs::create_dir_all(&dir).map_err(error)?;
     for name in [crate::model::CONFIG_FILE, crate::model::WEIGHTS_FILE] {
         std::fs::copy(out.join(name), dir.join(name)).map_err(error)?;
@@ -637,7 +640,7 @@ fn save(
     state: &TrainState,
     out: &Path,
 ) -> Result<(), TrainError> {
-    let error = |e: crate::model::MindError| TrainError::Input(e.to_string());
+    let error = |e: crate::model::MindError| TrainError::Io(e.to_string());
     mind.save(&out.join(RESUME_DIR)).map_err(error)?;
     match average {
         Some(average) => {
@@ -648,14 +651,14 @@ fn save(
         }
         None => mind.save(out).map_err(error)?,
     }
-    optimizer.save(out.join("optimizer.bpk")).map_err(|e| {
-        TrainError::Input(format!("{}: {e:?}", out.join("optimizer.bpk").display()))
-    })?;
+    optimizer
+        .save(out.join("optimizer.bpk"))
+        .map_err(|e| TrainError::Io(format!("{}: {e:?}", out.join("optimizer.bpk").display())))?;
     let json = serde_json::to_string_pretty(state).expect("serialisable");
     std::fs::write(out.join("train_state.json"), json + "\n")
-        .map_err(|e| TrainError::Input(format!("{}: {e}", out.display())))?;
+        .map_err(|e| TrainError::Io(format!("{}: {e}", out.join("train_state.json").display())))?;
     crate::train_plot::plot(&out.join("train_log.csv"), &out.join("train_loss.png"))
-        .map_err(|e| TrainError::Input(format!("{}: {e}", out.join("train_loss.png").display())))
+        .map_err(|e| TrainError::Io(format!("{}: {e}", out.join("train_loss.png").display())))
 }
 
 #[cfg(test)]

@@ -186,3 +186,63 @@ fn serve_says_which_seed_random_weights_come_from() {
     let help = run_ok(&["serve", "--help"]);
     assert!(help.contains("drawn from seed 0"), "{help}");
 }
+
+/// D2: an output that cannot be written exits 3 ("cannot write"), not 2 ("unusable input"), in
+/// render, collect, checkpoint export and training.
+#[test]
+fn write_failures_exit_with_the_io_code() {
+    let tmp = tempfile::tempdir().unwrap();
+    let file = tmp.path().join("a-file");
+    std::fs::write(&file, b"").unwrap();
+    let under = file.join("out");
+    let u = under.to_str().unwrap();
+    let io = |args: &[&str]| {
+        let output = harness(args);
+        assert_eq!(
+            output.status.code(),
+            Some(3),
+            "harness {args:?}: {}",
+            stderr(&output)
+        );
+    };
+    io(&["render", "--task", "close_box", "--out", u]);
+    io(&[
+        "collect",
+        "--task",
+        "close_box",
+        "--episodes",
+        "1",
+        "--cameras",
+        "none",
+        "--out",
+        u,
+    ]);
+    let checkpoint = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../policy/checkpoints/mind-tiny"
+    );
+    io(&["checkpoint", checkpoint, "--export", u]);
+    let demos = tmp.path().join("demos");
+    run_ok(&[
+        "collect",
+        "--task",
+        "close_box",
+        "--episodes",
+        "1",
+        "--cameras",
+        "front",
+        "--out",
+        demos.to_str().unwrap(),
+    ]);
+    io(&[
+        "train",
+        "--data",
+        demos.to_str().unwrap(),
+        "--out",
+        u,
+        "--steps",
+        "1",
+        "--autoencoder-steps",
+        "0",
+    ]);
+}
