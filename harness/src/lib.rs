@@ -1,6 +1,8 @@
 //! The engine and the CLI of the benchmark harness.
 //!
-//! The engine, which never prints, exits or parses arguments:
+//! The engine, which never exits or parses arguments and prints nothing but `run`'s progress bar on
+//! a terminal (its other progress, a line per episode, goes to `tracing` at info, target
+//! `harness::progress`):
 //! - [`sim`]: the rapier world built from a task's scene; [`render`]: the wgpu renderer of a world;
 //! - [`engine`]: one task episode stepped action by action ([`engine::Env`]), the API every client
 //!   (the CLI, the Python package) drives;

@@ -9,7 +9,9 @@ pub fn init(verbose: u8) {
     // (`DRI2: failed to load driver`) although the adapter then works; a real failure to open one is
     // reported by the harness itself, so the probe stays quiet unless asked for with -v.
     let default = match verbose {
-        0 => "warn,wgpu_hal::gles::egl=off",
+        // The progress of long commands (a training's steps, a run's episodes off a terminal)
+        // is logged at info by the libraries, and shown by default.
+        0 => "warn,wgpu_hal::gles::egl=off,mind=info,harness::progress=info",
         1 => "info",
         2 => "debug",
         _ => "trace",

@@ -25,12 +25,15 @@ pub fn train(mut args: TrainArgs) -> Result<(), Failure> {
     let _signals = crate::interrupt::on_signals_stop_the_run();
     let stop = || crate::interrupt::requested().is_some();
     let out = args.out.clone();
-    let end = mind::training::train(args, &stop).map_err(|e| match e {
+    let trained = mind::training::train(args, &stop).map_err(|e| match e {
         TrainError::Input(m) => Failure::Input(m),
         TrainError::Io(m) => Failure::Io(m),
         TrainError::Negative(m) => Failure::Negative(m),
     })?;
-    match (end, crate::interrupt::requested()) {
+    for line in &trained.summary {
+        println!("{line}");
+    }
+    match (trained.end, crate::interrupt::requested()) {
         (TrainEnd::Stopped, Some(signal)) => Err(Failure::Interrupted(
             signal,
             format!(

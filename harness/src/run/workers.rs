@@ -500,7 +500,8 @@ impl Progress {
                 } else {
                     format!(" ({})", r.variation)
                 };
-                eprintln!(
+                tracing::info!(
+                    target: "harness::progress",
                     "[{}/{}] {}{variation} run {} trial {} (seed {}): {outcome} after {} steps, {:.1} s",
                     self.count,
                     self.total,

@@ -112,7 +112,7 @@ impl Sampler<'_> {
             }
             Ok(None) => false,
             Err(e) => {
-                eprintln!(
+                tracing::info!(
                     "warning: {}: {e}; encoding the frames again",
                     path.display()
                 );

@@ -53,6 +53,14 @@ pub enum TrainEnd {
     PauseAt,
 }
 
+/// What a call to [`train`] did: how it ended, and the lines that sum it up for its caller to
+/// show (the library prints nothing; its progress goes to `tracing` at level info).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Trained {
+    pub end: TrainEnd,
+    pub summary: Vec<String>,
+}
+
 #[derive(Debug, Serialize, Deserialize)]
 struct TrainState {
     #[serde(default)]
@@ -109,7 +117,7 @@ const LOG_HEADER: &str = "step,lr,total,video,action,align,reconstruction,kl,sam
 
 /// Trains as `args` says. `stop_requested` is asked after every step; when it says yes, the
 /// checkpoint is written at the step reached and [`TrainEnd::Stopped`] returned.
-pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<TrainEnd, TrainError> {
+pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Trained, TrainError> {
     let invoked = Instant::now();
     if args.steps == 0 || args.batch == 0 {
         return Err(TrainError::Input(
@@ -196,8 +204,8 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
             .map_err(|e| TrainError::Input(format!("--resume: {}: {e}", state_path.display())))?;
         match &state.recipe {
             Some(recorded) => check_resume(recorded, &recipe(&args))?,
-            None => eprintln!(
-                "warning: {} does not record the options this training was started with; \
+            None => tracing::warn!(
+                "{} does not record the options this training was started with; \
                  continuing with the ones given",
                 state_path.display()
             ),
@@ -222,7 +230,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                     TrainError::Input(format!("--resume: {}: {e}", optimizer_path.display()))
                 })?;
                 optimizer = loaded;
-                eprintln!(
+                tracing::info!(
                     "--resume: AdamW's moments restored for {} of the {} parameters from {}{}",
                     matched.matched,
                     matched.parameters,
@@ -240,7 +248,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                 true => (1, state.autoencoder_step),
                 false => (2, state.step),
             };
-            eprintln!(
+            tracing::info!(
                 "--resume: {} has no optimizer state (a snapshot), or none for these \
                  parameters: AdamW starts afresh and the learning rate ramps back to the \
                  schedule over {} steps (--rewarm)",
@@ -305,7 +313,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
         latent_variants: args.latent_variants,
         latent_shape: [0; 3],
     };
-    eprintln!(
+    tracing::info!(
         "training MinD {} on {} episodes ({} samples: {keyframes} recorded steps and {} \
          intermediate moments, {}) for {} steps of {}; ablation {:?}",
         mind.config.name,
@@ -394,7 +402,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                 1,
             )?;
             if state.autoencoder_step % 50 == 0 || state.autoencoder_step == 1 {
-                eprintln!(
+                tracing::info!(
                     "autoencoder step {}/{}: reconstruction {:.4}, KL {:.2}, {:.1} frames/s",
                     state.autoencoder_step,
                     args.autoencoder_steps,
@@ -408,7 +416,10 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
             }
             if let Some(end) = pause(seconds) {
                 save(&mut mind, None, &optimizer, &state, &args.out)?;
-                return Ok(paused(end, &state, &args));
+                return Ok(Trained {
+                    end,
+                    summary: vec![paused(end, &state, &args)],
+                });
             }
         }
         let began = Instant::now();
@@ -425,7 +436,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                 "encoded"
             }
         };
-        eprintln!(
+        tracing::info!(
             "autoencoder frozen: {} frame variants {verb} in {:.1} s",
             sampler.latents.len(),
             began.elapsed().as_secs_f64()
@@ -496,7 +507,7 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
                 true => "-".to_string(),
                 false => format!("{x:.4}"),
             };
-            eprintln!(
+            tracing::info!(
                 "step {}/{}: loss {:.4} (video {}, action {}, align {}, rec {}), {:.1} samples/s",
                 state.step,
                 args.steps,
@@ -530,54 +541,63 @@ pub fn train(args: TrainArgs, stop_requested: &dyn Fn() -> bool) -> Result<Train
             keep_checkpoint(&args.out, state.step)?;
         }
         if let Some(end) = end {
-            report_video_share(&weights, &video_time, &state, run_start, run_seconds);
-            return Ok(paused(end, &state, &args));
+            let summary = video_share(&weights, &video_time, &state, run_start, run_seconds)
+                .into_iter()
+                .chain([paused(end, &state, &args)])
+                .collect();
+            return Ok(Trained { end, summary });
         }
     }
-    report_video_share(&weights, &video_time, &state, run_start, run_seconds);
-    println!(
-        "trained {} autoencoder steps and {} co-training steps ({} samples) in {:.1} s: {:.2} \
-         samples/s; checkpoint in {}",
-        state.autoencoder_step,
-        state.step,
-        state.samples,
-        state.seconds,
-        state.samples as f64 / state.seconds.max(1e-9),
-        args.out.display()
-    );
-    Ok(TrainEnd::Finished)
+    let summary = video_share(&weights, &video_time, &state, run_start, run_seconds)
+        .into_iter()
+        .chain([format!(
+            "trained {} autoencoder steps and {} co-training steps ({} samples) in {:.1} s: {:.2} \
+             samples/s; checkpoint in {}",
+            state.autoencoder_step,
+            state.step,
+            state.samples,
+            state.seconds,
+            state.samples as f64 / state.seconds.max(1e-9),
+            args.out.display()
+        )])
+        .collect();
+    Ok(Trained {
+        end: TrainEnd::Finished,
+        summary,
+    })
 }
 
 /// The video loss's share of this invocation's co-training time.
-fn report_video_share(
+fn video_share(
     weights: &LossWeights,
     video_time: &(usize, f64),
     state: &TrainState,
     run_start: usize,
     run_seconds: f64,
-) {
+) -> Option<String> {
     let run_steps = state.step - run_start;
-    if weights.video != 0.0 && run_steps > 0 {
-        let seconds = state.seconds - run_seconds;
-        println!(
-            "co-training with the video loss: {} of {run_steps} steps, {:.1} of {:.1} s ({:.0}% of \
-             this run's co-training time)",
-            video_time.0,
-            video_time.1,
-            seconds,
-            100.0 * video_time.1 / seconds.max(1e-9)
-        );
+    if weights.video == 0.0 || run_steps == 0 {
+        return None;
     }
+    let seconds = state.seconds - run_seconds;
+    Some(format!(
+        "co-training with the video loss: {} of {run_steps} steps, {:.1} of {:.1} s ({:.0}% of \
+         this run's co-training time)",
+        video_time.0,
+        video_time.1,
+        seconds,
+        100.0 * video_time.1 / seconds.max(1e-9)
+    ))
 }
 
-/// Says where a paused training stands and how to go on.
-fn paused(end: TrainEnd, state: &TrainState, args: &TrainArgs) -> TrainEnd {
+/// Where a paused training stands and how to go on.
+fn paused(end: TrainEnd, state: &TrainState, args: &TrainArgs) -> String {
     let why = match end {
         TrainEnd::TimeLimit => "--time-limit reached",
         TrainEnd::PauseAt => "--pause-at reached",
         _ => "asked to stop",
     };
-    println!(
+    format!(
         "paused ({why}) at autoencoder step {}/{} and co-training step {}/{} ({:.1} s of training \
          so far); the checkpoint in {} continues with the same options and --resume",
         state.autoencoder_step,
@@ -586,8 +606,7 @@ fn paused(end: TrainEnd, state: &TrainState, args: &TrainArgs) -> TrainEnd {
         args.steps,
         state.seconds,
         args.out.display()
-    );
-    end
+    )
 }
 
 /// Drops the log's rows past the checkpoint being resumed: a training killed between two

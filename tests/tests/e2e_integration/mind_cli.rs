@@ -157,8 +157,7 @@ fn a_checkpoint_is_hashed_and_an_intervention_recorded() {
 #[test]
 fn bench_policy_splits_the_stages() {
     let out = run_ok(&[
-        "bench", "policy", "--policy", "mind", "--config", "tiny", "--calls", "2", "--warmup", "1",
-        "--json",
+        "bench", "policy", "--config", "tiny", "--calls", "2", "--warmup", "1", "--json",
     ]);
     let report: serde_json::Value = serde_json::from_str(&out).unwrap();
     let names: Vec<&str> = report["stages"]

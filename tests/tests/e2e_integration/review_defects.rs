@@ -246,3 +246,64 @@ fn write_failures_exit_with_the_io_code() {
         "0",
     ]);
 }
+
+/// D9: the engine and the MinD library report progress through `tracing`, which a library user
+/// (the Python package) or `RUST_LOG=off` silences; the command's own summary stays on stdout.
+#[test]
+fn the_libraries_progress_goes_through_tracing() {
+    let quiet = |args: &[&str]| {
+        let output = std::process::Command::new(e2e::harness_bin())
+            .args(args)
+            .env("RUST_LOG", "off")
+            .output()
+            .unwrap();
+        assert!(output.status.success(), "{}", stderr(&output));
+        (e2e::stdout(&output), stderr(&output))
+    };
+    let tmp = tempfile::tempdir().unwrap();
+    let run = tmp.path().join("run");
+    let (out, err) = quiet(&[
+        "--task",
+        "close_box",
+        "--policy",
+        "expert",
+        "--trials",
+        "1",
+        "--cameras",
+        "none",
+        "--out",
+        run.to_str().unwrap(),
+    ]);
+    assert!(err.is_empty(), "{err}");
+    assert!(out.contains("close_box"), "{out}");
+    let demos = tmp.path().join("demos");
+    quiet(&[
+        "collect",
+        "--task",
+        "close_box",
+        "--episodes",
+        "1",
+        "--cameras",
+        "front",
+        "--out",
+        demos.to_str().unwrap(),
+    ]);
+    let (out, err) = quiet(&[
+        "train",
+        "--data",
+        demos.to_str().unwrap(),
+        "--out",
+        tmp.path().join("ckpt").to_str().unwrap(),
+        "--steps",
+        "1",
+        "--batch",
+        "2",
+        "--autoencoder-steps",
+        "0",
+    ]);
+    assert!(!err.contains("step 1/1"), "{err}");
+    assert!(
+        out.contains("trained 0 autoencoder steps and 1 co-training steps"),
+        "{out}"
+    );
+}
