@@ -56,15 +56,23 @@ pub struct SimConfig {
     pub arm_damping: [f32; 7],
     /// Rotor inertia added to each arm joint (kg*m^2); steadies the stiff PD loop.
     pub arm_armature: f32,
+    /// Inertia added to each finger's slide (kg). Without it the 15 g fingers, pressed between an
+    /// obstacle and an arm driven at full torque, broke their limits and their coupling (an
+    /// opening of -2 cm, then a finger thrown at 28 m/s: 8 of a million random actions).
+    #[serde(default = "default_finger_armature")]
+    pub finger_armature: f32,
     /// Joint velocity and acceleration limits for `ee_pose` keyframe paths (rad/s, rad/s^2):
     /// RLBench's `arm_max_velocity` and `arm_max_acceleration` defaults.
     pub path_max_velocity: f64,
     pub path_max_acceleration: f64,
     /// Bodies farther than this from the world origin end the episode with an error (m).
     pub workspace_radius: f64,
-    /// A body faster than this ends the episode with an error (m/s, rad/s).
+    /// A body any point of which moves faster than this ends the episode with an error (m/s).
     pub max_linear_speed: f64,
-    pub max_angular_speed: f64,
+}
+
+fn default_finger_armature() -> f32 {
+    0.1
 }
 
 impl Default for SimConfig {
@@ -81,11 +89,11 @@ impl Default for SimConfig {
             arm_stiffness: [4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0],
             arm_damping: [450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 200.0],
             arm_armature: 0.1,
+            finger_armature: default_finger_armature(),
             path_max_velocity: 1.0,
             path_max_acceleration: 4.0,
             workspace_radius: 5.0,
             max_linear_speed: 25.0,
-            max_angular_speed: 150.0,
         }
     }
 }
@@ -133,6 +141,14 @@ impl SimConfig {
         }
         if self.solver_iterations == 0 {
             return Err("solver_iterations must be at least 1".to_string());
+        }
+        for (name, value) in [
+            ("arm_armature", self.arm_armature),
+            ("finger_armature", self.finger_armature),
+        ] {
+            if !(value.is_finite() && value >= 0.0) {
+                return Err(format!("{name} must be a number >= 0, got {value}"));
+            }
         }
         Ok(())
     }

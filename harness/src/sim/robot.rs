@@ -314,6 +314,8 @@ impl PandaSim {
             link.joint
                 .data
                 .set_motor_max_force(slot.axis, config.finger_force);
+            let assembly = link.assembly_id();
+            mb.armature_mut()[assembly] = config.finger_armature;
         }
         mb.add_dof_coupling(MultibodyDofCoupling {
             link1: left,

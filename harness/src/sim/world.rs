@@ -26,7 +26,7 @@ pub enum SimError {
         body: String,
         distance: f64,
     },
-    #[error("at t = {time:.3} s {body} moves implausibly fast ({speed:.1} m/s or rad/s): exploding contact")]
+    #[error("at t = {time:.3} s {body} moves implausibly fast (a point of it at {speed:.1} m/s): exploding contact")]
     Exploding { time: f64, body: String, speed: f64 },
 }
 
@@ -327,10 +327,8 @@ impl World {
                     distance: p.length() as f64,
                 });
             }
-            if v.length() as f64 > self.config.max_linear_speed
-                || w.length() as f64 > self.config.max_angular_speed
-            {
-                let speed = (v.length() as f64).max(w.length() as f64);
+            let speed = self.fastest_point_speed(body) as f64;
+            if speed > self.config.max_linear_speed {
                 return Err(SimError::Exploding {
                     time,
                     body: name(),
@@ -339,6 +337,22 @@ impl World {
             }
         }
         Ok(())
+    }
+
+    /// The speed of a body's fastest point (its colliders' box corners). A spin alone is no
+    /// explosion: a 1 cm particle at 200 rad/s moves its surface at 1 m/s, an umbrella spun about
+    /// its shaft little more, while the same spin about a long body's width throws its ends.
+    fn fastest_point_speed(&self, body: &rapier3d::dynamics::RigidBody) -> f32 {
+        let mut fastest = body.linvel().length();
+        for &handle in body.colliders() {
+            let collider = &self.physics.colliders[handle];
+            let pose = collider.position();
+            for corner in collider.shape().compute_local_aabb().vertices() {
+                let point = pose.transform_point(corner);
+                fastest = fastest.max(body.velocity_at_point(point).length());
+            }
+        }
+        fastest
     }
 
     fn body_name(&self, handle: RigidBodyHandle) -> String {
@@ -515,8 +529,12 @@ mod tests {
 
     #[test]
     fn an_exploding_velocity_is_an_error() {
+        // The 5 cm cube's corners are 3.5 cm from its centre about z: 500 rad/s moves them at
+        // 17.7 m/s, under the 25 m/s limit; 1,000 rad/s at 35 m/s, over it.
         let mut world = world_with_cube();
         cube(&mut world).set_angvel(rapier3d::math::Vector::new(0.0, 0.0, 500.0), true);
+        assert!(world.check_health().is_ok());
+        cube(&mut world).set_angvel(rapier3d::math::Vector::new(0.0, 0.0, 1000.0), true);
         assert!(matches!(
             world.check_health(),
             Err(SimError::Exploding { .. })

@@ -62,3 +62,153 @@ fn uniform_random_actions_in_every_mode_on_every_task_keep_the_world_finite() {
         }
     }
 }
+
+/// The 17 episodes of the first million uniform random actions (`harness --task all --policy
+/// uniform --action-mode M --trials 100`) that ended in an error row: 8 with a finger thrown at
+/// 28 m/s after the fingers broke their limits, 9 with a light body spinning past the old
+/// 150 rad/s check. (task, variation, seed, mode, the actions it took before the error.)
+const ONCE_EXPLODED: [(&str, usize, u64, ActionMode, usize); 17] = [
+    (
+        "pick_and_place",
+        1,
+        7483672299102598611,
+        ActionMode::JointVelocity,
+        84,
+    ),
+    (
+        "close_box",
+        0,
+        6118911485885082328,
+        ActionMode::JointPosition,
+        162,
+    ),
+    (
+        "toilet_seat_down",
+        0,
+        12167800468731376435,
+        ActionMode::JointPosition,
+        44,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        3884234047728266056,
+        ActionMode::JointPosition,
+        140,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        1122036006498760268,
+        ActionMode::JointPosition,
+        62,
+    ),
+    (
+        "unplug_charger",
+        0,
+        1137188992750158130,
+        ActionMode::JointPosition,
+        14,
+    ),
+    (
+        "sweep_to_dustpan",
+        0,
+        13029870146531293801,
+        ActionMode::JointPositionDelta,
+        141,
+    ),
+    (
+        "toilet_seat_down",
+        0,
+        4016939914523311744,
+        ActionMode::EePose,
+        3,
+    ),
+    (
+        "toilet_seat_down",
+        0,
+        1693384841730656942,
+        ActionMode::EePose,
+        3,
+    ),
+    (
+        "sweep_to_dustpan",
+        0,
+        18361946844397800439,
+        ActionMode::EePose,
+        5,
+    ),
+    (
+        "sweep_to_dustpan",
+        0,
+        14650563216629508771,
+        ActionMode::EePose,
+        13,
+    ),
+    (
+        "sweep_to_dustpan",
+        0,
+        7276077507420221167,
+        ActionMode::EePose,
+        1,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        17683561094294973885,
+        ActionMode::EePose,
+        14,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        8116418116876366692,
+        ActionMode::EePose,
+        0,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        13195383544878075902,
+        ActionMode::EePose,
+        12,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        4788184004418529839,
+        ActionMode::EePose,
+        6,
+    ),
+    (
+        "take_umbrella_out_of_umbrella_stand",
+        0,
+        9127707255325169937,
+        ActionMode::EePose,
+        9,
+    ),
+];
+
+#[test]
+fn the_episodes_that_once_exploded_run_through() {
+    for (name, variation, seed, mode, failed_after) in ONCE_EXPLODED {
+        let task = tasks::find(name).unwrap();
+        let config = EpisodeConfig::for_task(task.as_ref(), Some(mode));
+        let mut env = Env::new(config.clone(), None);
+        let episode = tasks::episode(task.as_ref(), variation, seed).unwrap();
+        let start = episode_start(task.as_ref(), variation, seed, &episode, &config);
+        env.reset_to(episode, start.clone(), false).unwrap();
+        let mut policy = Uniform::new(harness::engine::action_bounds);
+        policy.reset(&start).unwrap();
+        for step in 0..=failed_after.min(config.max_steps - 1) {
+            let observation = env.observe().unwrap();
+            let action = policy.act(&observation).unwrap();
+            let outcome = env.step(&action).unwrap_or_else(|e| {
+                panic!("{name} seed {seed} in {}, action {step}: {e}", mode.name())
+            });
+            if outcome.done {
+                break;
+            }
+        }
+    }
+}
