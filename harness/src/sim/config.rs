@@ -56,10 +56,12 @@ pub struct SimConfig {
     pub arm_damping: [f32; 7],
     /// Rotor inertia added to each arm joint (kg*m^2); steadies the stiff PD loop.
     pub arm_armature: f32,
-    /// Inertia added to each finger's slide (kg). Without it the 15 g fingers, pressed between an
-    /// obstacle and an arm driven at full torque, broke their limits and their coupling (an
-    /// opening of -2 cm, then a finger thrown at 28 m/s: 8 of a million random actions).
-    #[serde(default = "default_finger_armature")]
+    /// Inertia added to each finger's slide (kg); 0 by default. 0.1 keeps the 15 g fingers within
+    /// their limits and their coupling when pressed between an obstacle and an arm driven at full
+    /// torque (the known finger explosions under random actions), but it also changes how the arm
+    /// settles after a keyframe (137 of the expert's 275 baseline episodes take other control
+    /// steps, one fails), which is not understood yet.
+    #[serde(default)]
     pub finger_armature: f32,
     /// Joint velocity and acceleration limits for `ee_pose` keyframe paths (rad/s, rad/s^2):
     /// RLBench's `arm_max_velocity` and `arm_max_acceleration` defaults.
@@ -69,10 +71,6 @@ pub struct SimConfig {
     pub workspace_radius: f64,
     /// A body any point of which moves faster than this ends the episode with an error (m/s).
     pub max_linear_speed: f64,
-}
-
-fn default_finger_armature() -> f32 {
-    0.1
 }
 
 impl Default for SimConfig {
@@ -89,7 +87,7 @@ impl Default for SimConfig {
             arm_stiffness: [4500.0, 4500.0, 3500.0, 3500.0, 2000.0, 2000.0, 2000.0],
             arm_damping: [450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 200.0],
             arm_armature: 0.1,
-            finger_armature: default_finger_armature(),
+            finger_armature: 0.0,
             path_max_velocity: 1.0,
             path_max_acceleration: 4.0,
             workspace_radius: 5.0,
