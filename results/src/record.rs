@@ -80,18 +80,29 @@ pub struct EpisodeRecord {
     pub sim_time_s: f64,
     // Timing: wall-clock figures of this machine, the only columns that differ between equal runs.
     pub wall_time_s: f64,
-    /// Policy calls per wall second spent in the policy.
+    /// Policy calls per wall second spent in the policy; NaN where not measurable (a scripted
+    /// policy's rate would measure the clock), `null` in JSON.
+    #[serde(deserialize_with = "nan_if_null")]
     pub policy_hz: f64,
     /// Actions per wall second of the whole loop (simulation + rendering + policy).
+    #[serde(deserialize_with = "nan_if_null")]
     pub control_hz: f64,
     /// Wall milliseconds per action in the simulation, the renderer and the policy.
+    #[serde(deserialize_with = "nan_if_null")]
     pub sim_ms_per_step: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub render_ms_per_step: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub policy_ms_per_step: f64,
     /// The policy's own wall-time split (MinD: milliseconds per LoDiff, DiffMatcher and HiDiff
     /// call), `key=value` pairs; empty for policies without one.
     #[serde(default)]
     pub policy_timing: String,
+}
+
+/// A number that JSON wrote as `null` (serde_json's NaN) reads back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(deserializer: D) -> Result<f64, D::Error> {
+    Ok(Option::<f64>::deserialize(deserializer)?.unwrap_or(f64::NAN))
 }
 
 impl EpisodeRecord {
