@@ -66,6 +66,10 @@ pub struct World {
     pub(crate) controller: Controller,
     /// Bodies welded to the hand by the `attach` grasp, with their joints.
     pub(crate) attached: Vec<(usize, ImpulseJointHandle)>,
+    /// The corners of each dynamic body's box (around all its colliders, in the body's frame),
+    /// for the speed check: computed once, since a shape's box costs a pass over its mesh, and 8
+    /// points a body keep the check a small part of a physics step.
+    corners: HashMap<RigidBodyHandle, ([Vector; 8], f32)>,
     physics_steps: u64,
     /// Actions rejected by the sanitising rule (wrong length, NaN or infinity).
     pub rejected_actions: u64,
@@ -228,6 +232,7 @@ impl World {
             sensors,
             controller,
             attached: Vec::new(),
+            corners: HashMap::new(),
             physics_steps: 0,
             rejected_actions: 0,
             cameras: scene.cameras.clone(),
@@ -241,7 +246,40 @@ impl World {
             &mut world.physics.multibody_joints,
             &world.config,
         );
+        world.corners = world.body_corners();
         Ok(world)
+    }
+
+    /// Each dynamic body's box corners and their largest distance from its centre of mass.
+    fn body_corners(&self) -> HashMap<RigidBodyHandle, ([Vector; 8], f32)> {
+        let mut corners = HashMap::new();
+        for (handle, body) in self.physics.bodies.iter() {
+            if !body.is_dynamic() || body.colliders().is_empty() {
+                continue;
+            }
+            let to_body = body.position().inverse();
+            let mut bounds: Option<Aabb> = None;
+            for &collider in body.colliders() {
+                let collider = &self.physics.colliders[collider];
+                let aabb = collider
+                    .shape()
+                    .compute_aabb(&(to_body * collider.position()));
+                bounds = Some(match bounds {
+                    Some(b) => b.merged(&aabb),
+                    None => aabb,
+                });
+            }
+            if let Some(bounds) = bounds {
+                let points = bounds.vertices();
+                let com = body.mass_properties().local_mprops.local_com;
+                let reach = points
+                    .iter()
+                    .map(|p| (*p - com).length())
+                    .fold(0.0, f32::max);
+                corners.insert(handle, (points, reach));
+            }
+        }
+        corners
     }
 
     /// A constant force (N, world frame) on a scene body's centre of mass from now on, replacing any
@@ -327,7 +365,8 @@ impl World {
                     distance: p.length() as f64,
                 });
             }
-            let speed = self.fastest_point_speed(body) as f64;
+            let limit = self.config.max_linear_speed as f32;
+            let speed = self.fastest_point_speed(handle, body, limit) as f64;
             if speed > self.config.max_linear_speed {
                 return Err(SimError::Exploding {
                     time,
@@ -342,17 +381,27 @@ impl World {
     /// The speed of a body's fastest point (its colliders' box corners). A spin alone is no
     /// explosion: a 1 cm particle at 200 rad/s moves its surface at 1 m/s, an umbrella spun about
     /// its shaft little more, while the same spin about a long body's width throws its ends.
-    fn fastest_point_speed(&self, body: &rapier3d::dynamics::RigidBody) -> f32 {
-        let mut fastest = body.linvel().length();
-        for &handle in body.colliders() {
-            let collider = &self.physics.colliders[handle];
-            let pose = collider.position();
-            for corner in collider.shape().compute_local_aabb().vertices() {
-                let point = pose.transform_point(corner);
-                fastest = fastest.max(body.velocity_at_point(point).length());
-            }
+    ///
+    /// Only a body that could be too fast (its speed plus its spin times its reach over the
+    /// limit) has its corners checked one by one, so the check costs a physics step next to
+    /// nothing in the common case.
+    fn fastest_point_speed(&self, handle: RigidBodyHandle, body: &RigidBody, limit: f32) -> f32 {
+        let linear = body.linvel().length();
+        let Some((corners, reach)) = self.corners.get(&handle) else {
+            return linear;
+        };
+        let bound = linear + body.angvel().length() * reach;
+        if bound <= limit {
+            return bound;
         }
-        fastest
+        let pose = body.position();
+        corners
+            .iter()
+            .map(|&corner| {
+                body.velocity_at_point(pose.transform_point(corner))
+                    .length()
+            })
+            .fold(linear, f32::max)
     }
 
     fn body_name(&self, handle: RigidBodyHandle) -> String {
@@ -533,6 +582,10 @@ mod tests {
         // 17.7 m/s, under the 25 m/s limit; 1,000 rad/s at 35 m/s, over it.
         let mut world = world_with_cube();
         cube(&mut world).set_angvel(rapier3d::math::Vector::new(0.0, 0.0, 500.0), true);
+        assert!(world.check_health().is_ok());
+        // At 650 rad/s the quick bound (the spin times the 4.3 cm reach to a corner, 28 m/s) is
+        // over the limit, and the corners' own speed (23 m/s) is under it.
+        cube(&mut world).set_angvel(rapier3d::math::Vector::new(0.0, 0.0, 650.0), true);
         assert!(world.check_health().is_ok());
         cube(&mut world).set_angvel(rapier3d::math::Vector::new(0.0, 0.0, 1000.0), true);
         assert!(matches!(
