@@ -68,7 +68,7 @@ pub fn measure(
         let mode = task.default_action_mode();
         let config = EpisodeConfig {
             cameras: cameras.clone(),
-            image_size: image_size,
+            image_size,
             force_render: true,
             ..EpisodeConfig::for_task(task.as_ref(), Some(mode))
         };
@@ -101,7 +101,7 @@ pub fn measure(
         figures.push(TaskFigures {
             task: name.clone(),
             action_mode: mode.name().to_string(),
-            episodes: episodes,
+            episodes,
             successes,
             actions_per_episode: actions as f64 / episodes as f64,
             episodes_per_second: episodes as f64 / wall,
@@ -115,7 +115,7 @@ pub fn measure(
     let report = Report {
         what: "expert episodes on one thread: wall time includes building each world",
         cameras,
-        image_size: image_size,
+        image_size,
         adapter,
         total_episodes: episodes * figures.len() as u64,
         tasks: figures,

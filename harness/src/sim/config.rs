@@ -63,6 +63,13 @@ pub struct SimConfig {
     /// steps, one fails), which is not understood yet.
     #[serde(default)]
     pub finger_armature: f32,
+    /// The force (N) an `attach` weld carries before its body slips out of the hand. RLBench's
+    /// weld holds whatever the arm does; here a body that the arm drives into the scene hard enough
+    /// for the solver to throw it is released instead. The default is about twice the most any
+    /// weld carried in the expert's 275 baseline episodes (506 N: the stiff weld carries the
+    /// solver's corrections as well as the load).
+    #[serde(default = "default_weld_force_limit")]
+    pub weld_force_limit: f64,
     /// Joint velocity and acceleration limits for `ee_pose` keyframe paths (rad/s, rad/s^2):
     /// RLBench's `arm_max_velocity` and `arm_max_acceleration` defaults.
     pub path_max_velocity: f64,
@@ -71,6 +78,10 @@ pub struct SimConfig {
     pub workspace_radius: f64,
     /// A body any point of which moves faster than this ends the episode with an error (m/s).
     pub max_linear_speed: f64,
+}
+
+fn default_weld_force_limit() -> f64 {
+    1000.0
 }
 
 impl Default for SimConfig {
@@ -88,6 +99,7 @@ impl Default for SimConfig {
             arm_damping: [450.0, 450.0, 350.0, 350.0, 200.0, 200.0, 200.0],
             arm_armature: 0.1,
             finger_armature: 0.0,
+            weld_force_limit: default_weld_force_limit(),
             path_max_velocity: 1.0,
             path_max_acceleration: 4.0,
             workspace_radius: 5.0,
@@ -125,6 +137,7 @@ impl SimConfig {
             ),
             ("contact_damping_ratio", self.contact_damping_ratio as f64),
             ("finger_force", self.finger_force as f64),
+            ("weld_force_limit", self.weld_force_limit),
         ];
         for (name, value) in positive {
             if !(value.is_finite() && value > 0.0) {

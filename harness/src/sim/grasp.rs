@@ -1,5 +1,6 @@
 //! The `attach` grasp: RLBench's fake grasp. Closing welds each graspable body that overlaps the
-//! detection volume between the fingers to the hand; opening releases them.
+//! detection volume between the fingers to the hand; opening releases them, and so does a weld
+//! carrying more than `SimConfig::weld_force_limit`.
 
 use nalgebra::{Isometry3, Translation3};
 use rapier3d::prelude::*;
@@ -40,6 +41,43 @@ impl World {
             let handle = self.physics.impulse_joints.insert(hand, body, joint, true);
             tracing::debug!("attached '{}' to the hand", self.bodies[i].name);
             self.attached.push((i, handle));
+        }
+    }
+
+    /// The force (N) each weld carried in the last physics step: rapier keeps the last substep's
+    /// impulse on the joint, over that substep's length.
+    pub(crate) fn grasp_forces(&self) -> Vec<(usize, f64)> {
+        let substep = self.config.physics_dt() / self.config.solver_iterations.max(1) as f64;
+        self.attached
+            .iter()
+            .filter_map(|&(i, handle)| {
+                let joint = self.physics.impulse_joints.get(handle)?;
+                let [x, y, z, ..] = joint.impulses;
+                let linear = ((x * x + y * y + z * z) as f64).sqrt();
+                Some((i, linear / substep))
+            })
+            .collect()
+    }
+
+    /// Releases each body whose weld carried more than `SimConfig::weld_force_limit`: a body the
+    /// arm drives into the scene that hard slips out of the hand instead of being thrown.
+    pub(crate) fn release_overloaded_welds(&mut self) {
+        let limit = self.config.weld_force_limit;
+        let overloaded: Vec<usize> = self
+            .grasp_forces()
+            .into_iter()
+            .filter(|&(_, force)| force > limit)
+            .map(|(i, _)| i)
+            .collect();
+        for i in overloaded {
+            if let Some(k) = self.attached.iter().position(|(a, _)| *a == i) {
+                let (_, handle) = self.attached.remove(k);
+                self.physics.impulse_joints.remove(handle, true);
+                tracing::debug!(
+                    "'{}' slipped out of the grasp: its weld carried over {limit} N",
+                    self.bodies[i].name
+                );
+            }
         }
     }
 

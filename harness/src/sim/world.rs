@@ -318,6 +318,7 @@ impl World {
         self.update_sockets();
         self.physics.step();
         self.physics_steps += 1;
+        self.release_overloaded_welds();
         self.update_marks();
         self.check_health()
     }

@@ -198,6 +198,16 @@ const FINGERS: [Case; 6] = [
     ),
 ];
 
+/// 1 in the second million (with 0.1 kg of finger armature): the broom, welded to the hand by
+/// the `attach` grasp, driven into the table by the arm's full torque and thrown at 73 m/s.
+const WELDED: [Case; 1] = [(
+    "sweep_to_dustpan",
+    0,
+    1404448347972097226,
+    ActionMode::EePose,
+    9,
+)];
+
 fn replay(cases: &[Case], config: harness::sim::SimConfig) {
     for &(name, variation, seed, mode, failed_after) in cases {
         let task = tasks::find(name).unwrap();
@@ -236,6 +246,17 @@ fn the_bodies_that_once_spun_past_the_check_run_through() {
 fn the_fingers_that_once_exploded_run_through_with_armature() {
     replay(
         &FINGERS,
+        harness::sim::SimConfig {
+            finger_armature: 0.1,
+            ..Default::default()
+        },
+    );
+}
+
+#[test]
+fn a_welded_body_pressed_into_the_table_slips_out_of_the_grasp() {
+    replay(
+        &WELDED,
         harness::sim::SimConfig {
             finger_armature: 0.1,
             ..Default::default()

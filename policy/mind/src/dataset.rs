@@ -46,7 +46,7 @@ pub(crate) fn model_action(
     mode: ActionMode,
     rotation: RotationEncoding,
 ) -> Vec<f64> {
-    ActionSpace::model_values(mode, rotation, &step.action_in(mode))
+    ActionSpace::model_values(mode, rotation, step.action_in(mode))
 }
 
 fn quantile(values: &mut [f64], q: f64) -> f64 {

@@ -158,7 +158,7 @@ fn probe(device: &Device) -> Result<(), String> {
     }));
     panic::set_hook(hook);
     match result {
-        Ok(v) if v == 6.0 => Ok(()),
+        Ok(6.0) => Ok(()),
         Ok(v) => Err(format!("1*2 + 2*2 came back as {v}")),
         Err(payload) => Err(payload
             .downcast_ref::<String>()

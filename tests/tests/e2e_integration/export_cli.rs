@@ -267,13 +267,16 @@ fn exports_read_back_in_python_and_train_after_import() {
                 }
             }
         }
-        // --resume reuses the import rather than converting again.
-        let output = harness(&[&train[..], &["--steps", "3", "--resume"]].concat());
-        assert!(output.status.success(), "{}", stderr(&output));
-        assert!(
-            !stderr(&output).contains("converted into"),
-            "{}",
-            stderr(&output)
-        );
+        // --resume reuses the import rather than converting again (the same code for every
+        // layout, so checked on the default one: a training run costs CI seconds).
+        if dataset == &v3_av1 {
+            let output = harness(&[&train[..], &["--steps", "3", "--resume"]].concat());
+            assert!(output.status.success(), "{}", stderr(&output));
+            assert!(
+                !stderr(&output).contains("converted into"),
+                "{}",
+                stderr(&output)
+            );
+        }
     }
 }

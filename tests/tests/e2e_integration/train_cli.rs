@@ -140,6 +140,10 @@ fn collect_then_train_lowers_the_loss_and_resumes() {
         "2",
         "--autoencoder-steps",
         "6",
+        // Two variants of each frame (the default is 4): the augmentation path at half the
+        // encoding time, which three of the runs below pay.
+        "--latent-variants",
+        "2",
     ];
     let output = harness(
         &[
