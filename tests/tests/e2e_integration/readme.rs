@@ -111,7 +111,11 @@ fn run_examples(examples: &[&str], cwd: &str) {
             args.extend(["--calls", "1", "--warmup", "0"].map(String::from));
         } else {
             let out = tmp.path().join(i.to_string());
-            args.extend(["--trials", "1", "--max-steps", "3", "--out"].map(String::from));
+            // One worker: a second would only load and warm up a second copy of the policy (on
+            // `--device wgpu`, compiling every kernel again beside the first).
+            args.extend(
+                ["--trials", "1", "--max-steps", "3", "--workers", "1", "--out"].map(String::from),
+            );
             args.push(out.to_str().unwrap().to_string());
         }
         let mut command = Command::new(harness_bin());
