@@ -44,39 +44,33 @@ impl World {
         }
     }
 
-    /// The force (N) each weld carried in the last physics step: rapier keeps the last substep's
+    /// The force (N) a weld carried in the last physics step: rapier keeps the last substep's
     /// impulse on the joint, over that substep's length.
-    pub(crate) fn grasp_forces(&self) -> Vec<(usize, f64)> {
+    fn weld_force(&self, weld: ImpulseJointHandle) -> f64 {
+        let Some(joint) = self.physics.impulse_joints.get(weld) else {
+            return 0.0;
+        };
+        let [x, y, z, ..] = joint.impulses;
         let substep = self.config.physics_dt() / self.config.solver_iterations.max(1) as f64;
-        self.attached
-            .iter()
-            .filter_map(|&(i, handle)| {
-                let joint = self.physics.impulse_joints.get(handle)?;
-                let [x, y, z, ..] = joint.impulses;
-                let linear = ((x * x + y * y + z * z) as f64).sqrt();
-                Some((i, linear / substep))
-            })
-            .collect()
+        ((x * x + y * y + z * z) as f64).sqrt() / substep
     }
 
     /// Releases each body whose weld carried more than `SimConfig::weld_force_limit`: a body the
     /// arm drives into the scene that hard slips out of the hand instead of being thrown.
     pub(crate) fn release_overloaded_welds(&mut self) {
         let limit = self.config.weld_force_limit;
-        let overloaded: Vec<usize> = self
-            .grasp_forces()
-            .into_iter()
-            .filter(|&(_, force)| force > limit)
-            .map(|(i, _)| i)
-            .collect();
-        for i in overloaded {
-            if let Some(k) = self.attached.iter().position(|(a, _)| *a == i) {
-                let (_, handle) = self.attached.remove(k);
-                self.physics.impulse_joints.remove(handle, true);
+        let mut k = 0;
+        while k < self.attached.len() {
+            let (body, weld) = self.attached[k];
+            if self.weld_force(weld) > limit {
+                self.attached.remove(k);
+                self.physics.impulse_joints.remove(weld, true);
                 tracing::debug!(
                     "'{}' slipped out of the grasp: its weld carried over {limit} N",
-                    self.bodies[i].name
+                    self.bodies[body].name
                 );
+            } else {
+                k += 1;
             }
         }
     }

@@ -208,6 +208,14 @@ const WELDED: [Case; 1] = [(
     9,
 )];
 
+/// The second million's physics: 0.1 kg of armature on each finger's slide.
+fn second_million() -> harness::sim::SimConfig {
+    harness::sim::SimConfig {
+        finger_armature: 0.1,
+        ..Default::default()
+    }
+}
+
 fn replay(cases: &[Case], config: harness::sim::SimConfig) {
     for &(name, variation, seed, mode, failed_after) in cases {
         let task = tasks::find(name).unwrap();
@@ -244,22 +252,10 @@ fn the_bodies_that_once_spun_past_the_check_run_through() {
 #[test]
 #[ignore]
 fn the_fingers_that_once_exploded_run_through_with_armature() {
-    replay(
-        &FINGERS,
-        harness::sim::SimConfig {
-            finger_armature: 0.1,
-            ..Default::default()
-        },
-    );
+    replay(&FINGERS, second_million());
 }
 
 #[test]
 fn a_welded_body_pressed_into_the_table_slips_out_of_the_grasp() {
-    replay(
-        &WELDED,
-        harness::sim::SimConfig {
-            finger_armature: 0.1,
-            ..Default::default()
-        },
-    );
+    replay(&WELDED, second_million());
 }
