@@ -7,7 +7,7 @@ import re
 import sys
 
 WORKSPACE = {"harness", "harness-python", "tasks", "policy", "mind", "robots", "results",
-             "lerobot-format", "e2e", "fuzz-decoders"}
+             "lerobot-format", "risk", "e2e", "fuzz-decoders"}
 GROUPS = [
     ("burn's wgpu backend, cubecl, turso (feature wgpu)",
      r"^(cubecl|cubek|burn-cubecl|burn-wgpu|burn-fusion|pliron|turso)"),

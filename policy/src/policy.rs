@@ -55,4 +55,14 @@ pub trait Policy: Send {
     fn timing(&self) -> String {
         String::new()
     }
+    /// `--record latents`: from the next reset on, keep the policy's internal features at each of
+    /// its planning calls ([`results::latents`]), with the decoded frames where `frames` is set
+    /// and the policy has them. False for a policy with no features to record.
+    fn record_features(&mut self, _frames: bool) -> bool {
+        false
+    }
+    /// The features recorded over the episode so far, taken (the next episode starts empty).
+    fn take_features(&mut self) -> Option<results::latents::FeatureLog> {
+        None
+    }
 }

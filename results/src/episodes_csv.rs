@@ -34,6 +34,8 @@ pub struct EpisodeWriter {
     path: PathBuf,
     file: File,
     header_written: bool,
+    /// Whether an existing file's header was compared with this version's.
+    layout_checked: bool,
 }
 
 impl EpisodeWriter {
@@ -48,7 +50,29 @@ impl EpisodeWriter {
             path: path.to_path_buf(),
             file,
             header_written: !empty,
+            layout_checked: false,
         })
+    }
+
+    /// A file an older version wrote (other columns) is rewritten in this version's layout before
+    /// a row is appended to it: the row must match the header.
+    fn match_layout(&mut self, record: &EpisodeRecord) -> Result<(), CsvError> {
+        let mut w = csv::WriterBuilder::new().from_writer(Vec::new());
+        let _ = w.serialize(record);
+        let bytes = w.into_inner().unwrap_or_default();
+        let ours = String::from_utf8_lossy(&bytes);
+        let ours = ours.lines().next().unwrap_or("");
+        let text = std::fs::read_to_string(&self.path).map_err(io(&self.path))?;
+        if text.lines().next().unwrap_or("") == ours {
+            return Ok(());
+        }
+        let (records, _) = read(&self.path)?;
+        rewrite(&self.path, &records)?;
+        self.file = OpenOptions::new()
+            .append(true)
+            .open(&self.path)
+            .map_err(io(&self.path))?;
+        Ok(())
     }
 
     /// Writes one record as one line and flushes it to the file.
@@ -57,6 +81,10 @@ impl EpisodeWriter {
         // One record, one line: resuming reads the file line by line.
         clean.error = clean.error.replace(['\n', '\r'], " ");
         clean.instruction = clean.instruction.replace(['\n', '\r'], " ");
+        if self.header_written && !self.layout_checked {
+            self.match_layout(&clean)?;
+        }
+        self.layout_checked = true;
         let mut bytes = Vec::new();
         {
             let mut w = csv::WriterBuilder::new()

@@ -8,11 +8,13 @@
 //! - [`paired`]: exact McNemar and Fisher tests and Holm's correction, for comparing runs;
 //! - [`robustness`]: a policy's runs under perturbations against its unperturbed run;
 //! - [`summary`]: per task and overall rates, intervals, per-run means, speed medians;
+//! - [`latents`]: a policy's features per planning call, one safetensors file per episode;
 //! - [`mcap_log`]: one episode as an MCAP file for Foxglove; [`mcap_read`]: the bounded reader
 //!   `harness replay` reads it back with.
 
 pub mod compare;
 pub mod episodes_csv;
+pub mod latents;
 pub mod mcap_log;
 pub mod mcap_read;
 mod mcap_schemas;

@@ -69,6 +69,10 @@ pub struct EpisodeRecord {
     /// The episode's GIF (the outcome in its name), relative to the run folder; empty when none.
     #[serde(default)]
     pub video: String,
+    /// The episode's features per planning call (`--record latents`, see [`crate::latents`]),
+    /// relative to the run folder; empty when not recorded.
+    #[serde(default)]
+    pub latents: String,
     /// What the policy reports of the episode (`key=value` pairs): MinD's stage timings, the
     /// latent's age, random weights, the intervention. Empty for policies with nothing to say.
     #[serde(default)]

@@ -28,6 +28,7 @@ fn record(task: &str, trial: usize, success: bool) -> EpisodeRecord {
         rejected_actions: 0,
         recording: String::new(),
         video: String::new(),
+        latents: String::new(),
         policy_notes: String::new(),
         perturbation: String::new(),
         sim_time_s: 3.0,
@@ -197,4 +198,41 @@ fn robustness_refuses_runs_on_other_episodes_or_seeds() {
     let error = robustness(&base, &[("x=1".to_string(), reseeded)], 0.05).unwrap_err();
     assert!(error.contains("seed 7"), "{error}");
     assert!(robustness(&[], &[], 0.05).is_err());
+}
+
+#[test]
+fn appending_to_an_older_layout_rewrites_it_first() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("episodes.csv");
+    let mut writer = results::episodes_csv::EpisodeWriter::append(&path).unwrap();
+    writer.write(&record("close_box", 0, true)).unwrap();
+    drop(writer);
+    // The file as a version before the `latents` column wrote it.
+    let text = std::fs::read_to_string(&path).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    let header: Vec<&str> = lines[0].split(',').collect();
+    let column = header.iter().position(|h| *h == "latents").unwrap();
+    let drop_column = |line: &str| {
+        let mut cells: Vec<&str> = line.split(',').collect();
+        cells.remove(column);
+        cells.join(",")
+    };
+    std::fs::write(
+        &path,
+        format!("{}\n{}\n", drop_column(lines[0]), drop_column(lines[1])),
+    )
+    .unwrap();
+    let mut writer = results::episodes_csv::EpisodeWriter::append(&path).unwrap();
+    writer.write(&record("close_box", 1, false)).unwrap();
+    drop(writer);
+    let (read, _) = results::episodes_csv::read(&path).unwrap();
+    assert_eq!(read.len(), 2);
+    assert_eq!(read[1].trial, 1);
+    assert!(!read[1].success_once);
+    assert!(std::fs::read_to_string(&path)
+        .unwrap()
+        .lines()
+        .next()
+        .unwrap()
+        .contains("latents"));
 }

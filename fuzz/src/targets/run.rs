@@ -66,6 +66,7 @@ fn run_folder(shard: Option<Shard>, done: usize) -> (Vec<u8>, Vec<u8>) {
             rejected_actions: 0,
             recording: String::new(),
             video: String::new(),
+            latents: String::new(),
             policy_notes: "latent_age=2".into(),
             perturbation: String::new(),
             sim_time_s: 3.0,

@@ -12,6 +12,7 @@ pub mod nightly;
 pub mod render;
 pub mod replay;
 pub mod report;
+pub mod risk;
 pub mod robot;
 pub mod robustness;
 pub mod run;
@@ -110,6 +111,10 @@ pub enum Command {
     /// A self-contained HTML page for a run folder: success per task with intervals, speed, and
     /// every episode with its recording and video.
     Report(report::ReportArgs),
+    /// MinD's implicit risk analysis on a run recorded with --record latents: PCA of the latents
+    /// by outcome and a cross-validated failure predictor (AUROC, TPR, TNR with intervals)
+    /// beside predictors without latents.
+    Risk(risk::RiskArgs),
 }
 
 pub use crate::run::args::RunArgs;
@@ -169,6 +174,7 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Some(Command::Robustness(args)) => robustness::robustness(*args),
         Some(Command::Replay(args)) => replay::replay(args),
         Some(Command::Report(args)) => report::report(args),
+        Some(Command::Risk(args)) => risk::risk(args),
         None => run::run(cli.run),
     }
 }

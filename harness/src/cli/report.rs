@@ -49,6 +49,108 @@ text-align:left}th{background:#f4f4f4}td.n{text-align:right;font-variant-numeric
 .bar .p{position:absolute;top:-2px;width:2px;height:16px;background:#1f5fa8}\
 .ok{color:#1a7f37}.fail{color:#b42318}.meta{color:#555;font-size:0.9em}";
 
+/// The risk analysis `harness risk` wrote to DIR/risk/, its plots inline; a pointer to the
+/// command where the run has latents and no analysis yet; nothing otherwise.
+fn risk_section(dir: &std::path::Path, records: &[results::EpisodeRecord]) -> String {
+    use base64::Engine as _;
+    let folder = dir.join("risk");
+    let Ok(text) = std::fs::read_to_string(folder.join("risk.json")) else {
+        if records.iter().any(|r| !r.latents.is_empty()) {
+            return format!(
+                "<h2>Risk analysis</h2><p class=\"meta\">This run recorded MinD's latents: \
+                 <code>harness risk {}</code> analyses them and this page then shows it.</p>",
+                escape(&dir.display().to_string())
+            );
+        }
+        return String::new();
+    };
+    let Ok(report) = serde_json::from_str::<serde_json::Value>(&text) else {
+        return "<h2>Risk analysis</h2><p class=\"fail\">risk/risk.json is not readable; run \
+                harness risk again.</p>"
+            .to_string();
+    };
+    let estimate = |v: &serde_json::Value, percent: bool| {
+        let f = |key: &str| v[key].as_f64().unwrap_or(f64::NAN);
+        let (value, low, high) = (f("value"), f("low"), f("high"));
+        match (value.is_finite(), percent) {
+            (false, _) => "-".to_string(),
+            (true, true) => format!(
+                "{:.0}% [{:.0}, {:.0}]",
+                100.0 * value,
+                100.0 * low,
+                100.0 * high
+            ),
+            (true, false) => format!("{value:.2} [{low:.2}, {high:.2}]"),
+        }
+    };
+    let mut html = format!(
+        "<h2>Risk analysis</h2><p class=\"meta\">Predicting failure from what MinD computed in \
+         an episode's first actions: {} episodes ({} successes, {} failures). Positive class: \
+         failure. The paper's human judges recognised 74% of failures and 76% of successes from \
+         LoDiff's videos. {}.</p><table><tr><th>before action</th><th>n success / failure</th>\
+         <th>inputs</th><th>AUROC</th><th>failures recognised</th><th>successes recognised</th></tr>",
+        report["episodes"],
+        report["successes"],
+        report["failures"],
+        escape(report["predictor"].as_str().unwrap_or(""))
+    );
+    for h in report["horizons"].as_array().into_iter().flatten() {
+        let n = format!("{} / {}", h["successes"], h["failures"]);
+        let why = h["not_evaluated"].as_str().unwrap_or("");
+        if !why.is_empty() {
+            let _ = write!(
+                html,
+                "<tr><td class=\"n\">{}</td><td>{n}</td><td colspan=\"4\">not evaluated: {}</td></tr>",
+                h["first_steps"],
+                escape(why)
+            );
+        }
+        for sc in h["scores"].as_array().into_iter().flatten() {
+            let _ = write!(
+                html,
+                "<tr><td class=\"n\">{}</td><td>{n}</td><td>{}</td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                h["first_steps"],
+                escape(sc["label"].as_str().unwrap_or("")),
+                estimate(&sc["auroc"], false),
+                estimate(&sc["tpr"], true),
+                estimate(&sc["tnr"], true)
+            );
+        }
+    }
+    html.push_str(
+        "</table><p class=\"meta\">PCA of each latent, a point per HiDiff call: \
+         <span class=\"ok\">green</span> calls of episodes that succeeded, \
+         <span class=\"fail\">red</span> of episodes that failed; axes PC1 (horizontal) and PC2.</p><div>",
+    );
+    for p in report["panels"].as_array().into_iter().flatten() {
+        let file = p["file"].as_str().unwrap_or("");
+        let Ok(png) = std::fs::read(folder.join(file)) else {
+            continue;
+        };
+        let explained = |i: usize| 100.0 * p["explained"][i].as_f64().unwrap_or(0.0);
+        let _ = write!(
+            html,
+            "<figure style=\"display:inline-block;margin:0 1em 1em 0\"><img alt=\"{}\" \
+             src=\"data:image/png;base64,{}\" width=\"240\"><figcaption class=\"meta\">{} on {}: \
+             {} calls ({} of failures); PC1 {:.0}%, PC2 {:.0}% of the variance; PC1's AUROC {}\
+             </figcaption></figure>",
+            escape(file),
+            base64::engine::general_purpose::STANDARD.encode(png),
+            escape(p["feature"].as_str().unwrap_or("")),
+            escape(p["scope"].as_str().unwrap_or("")),
+            p["calls"],
+            p["failure_calls"],
+            explained(0),
+            explained(1),
+            p["pc1_auroc"]
+                .as_f64()
+                .map_or("-".to_string(), |v| format!("{v:.2}")),
+        );
+    }
+    html.push_str("</div>");
+    html
+}
+
 pub fn report(args: ReportArgs) -> Result<(), Failure> {
     let run = crate::run::output::load(&args.dir)?;
     let records = crate::run::read_finished(&args.dir)?;
@@ -124,6 +226,7 @@ pub fn report(args: ReportArgs) -> Result<(), Failure> {
          the Wilson score interval; loop Hz is the median of actions per second of the whole loop \
          (simulation, rendering, policy) per episode.</p>",
     );
+    html.push_str(&risk_section(&args.dir, &records));
     html.push_str(
         "<h2>Episodes</h2><table><tr><th>task</th><th>variation</th><th>run</th><th>trial</th>\
          <th>seed</th><th>instruction</th><th>outcome</th><th>steps</th><th>sim s</th>\

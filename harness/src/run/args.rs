@@ -111,8 +111,10 @@ pub struct RunArgs {
     #[serde(default)]
     pub continue_after_success: bool,
     /// Record episodes under DIR/episodes/, comma-separated: `mcap` (MCAP files for Foxglove),
-    /// `video` (animated GIFs of the cameras), `failures` (only episodes that did not succeed;
-    /// alone it means mcap of failures). Recording renders the cameras.
+    /// `video` (animated GIFs of the cameras), `latents` (MinD's features at each HiDiff call, for
+    /// `harness risk`), `latent-frames` (latents and LoDiff's single-step latent decoded to
+    /// images), `failures` (only episodes that did not succeed; alone it means mcap of failures).
+    /// Recording renders the cameras.
     #[arg(long, value_name = "WHAT")]
     pub record: Option<String>,
     /// Where the results go [default: runs/<utc-time>-<tasks>-<policy>/].

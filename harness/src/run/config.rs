@@ -196,6 +196,12 @@ impl TryFrom<StoredPolicy> for PolicySpec {
 pub struct Record {
     pub mcap: bool,
     pub video: bool,
+    /// MinD's features at each HiDiff call ([`results::latents`]), and with `frames` its
+    /// single-step latent decoded to images.
+    #[serde(default)]
+    pub latents: bool,
+    #[serde(default)]
+    pub latent_frames: bool,
     /// Keep the recordings of failed episodes only.
     pub failures_only: bool,
 }
@@ -363,22 +369,33 @@ pub fn resolve(args: &RunArgs) -> Result<RunConfig, Failure> {
             let mut r = Record {
                 mcap: false,
                 video: false,
+                latents: false,
+                latent_frames: false,
                 failures_only: false,
             };
             for item in list.split(',').map(str::trim) {
                 match item {
                     "mcap" => r.mcap = true,
                     "video" => r.video = true,
+                    "latents" => r.latents = true,
+                    "latent-frames" => (r.latents, r.latent_frames) = (true, true),
                     "failures" => r.failures_only = true,
                     other => {
                         return Err(Failure::Input(format!(
-                            "--record '{other}': use mcap, video and/or failures (comma-separated)"
+                            "--record '{other}': use mcap, video, latents, latent-frames and/or \
+                             failures (comma-separated)"
                         )))
                     }
                 }
             }
-            if !r.mcap && !r.video {
+            if !r.mcap && !r.video && !r.latents {
                 r.mcap = true;
+            }
+            if r.latents && !matches!(policy, PolicySpec::Mind(_)) {
+                return Err(Failure::Input(format!(
+                    "--record latents: the {} policy has no latents to record; only mind does",
+                    policy.name()
+                )));
             }
             Some(r)
         }

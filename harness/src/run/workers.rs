@@ -142,6 +142,7 @@ fn record(
         rejected_actions: result.rejected_actions,
         recording: String::new(),
         video: String::new(),
+        latents: String::new(),
         policy_notes: String::new(),
         perturbation: config.perturb.to_string(),
         sim_time_s: result.sim_time,
@@ -229,6 +230,7 @@ fn run_one(
             .unwrap_or_else(|| "unknown".to_string());
         RolloutResult::failed(format!("internal error (a bug, please report it): {why}"))
     });
+    let features = policy.take_features();
     if result.interrupted {
         for partial in [&partial, &video_partial] {
             let _ = std::fs::remove_file(partial);
@@ -266,6 +268,21 @@ fn run_one(
                 let _ = std::fs::remove_file(partial);
             }
         }
+        if let (Some(log), true) = (features, keep && mode.latents) {
+            let file = format!("episodes/{name}.latents.safetensors");
+            let metadata = std::collections::BTreeMap::from([
+                ("task".to_string(), rec.task.clone()),
+                ("variation".to_string(), rec.variation.clone()),
+                ("seed".to_string(), rec.seed.to_string()),
+                ("policy".to_string(), rec.policy.clone()),
+                ("checkpoint_hash".to_string(), rec.checkpoint_hash.clone()),
+                ("success".to_string(), rec.success_once.to_string()),
+            ]);
+            match results::latents::write(&out.join(&file), &log, &metadata) {
+                Ok(()) => rec.latents = file,
+                Err(e) => tracing::warn!("recording latents: {e}"),
+            }
+        }
     }
     Some(rec)
 }
@@ -295,8 +312,13 @@ fn worker_setup(
     } else {
         None
     };
-    let policy = super::policies::make(&config.policy, config.seed)
+    let mut policy = super::policies::make(&config.policy, config.seed)
         .map_err(|e| format!("this worker could not build its policy: {e}"))?;
+    if let Some(record) = config.record.filter(|r| r.latents) {
+        if !policy.record_features(record.latent_frames) {
+            return Err(format!("the policy {} records no latents", policy.name()));
+        }
+    }
     let env = Env::new(
         EpisodeConfig::for_task(tasks::all()[0].as_ref(), None),
         renderer,

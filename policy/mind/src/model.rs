@@ -629,6 +629,21 @@ impl Mind {
         }
     }
 
+    /// A latent clip [1, C, T, h, w] decoded to RGB frames, `[T, H, W, 3]` bytes (what the
+    /// paper's Figure 1 shows of a single-step latent).
+    pub fn decode_clip(&self, clip: Tensor<5>) -> (Vec<u8>, [usize; 3]) {
+        let [_, c, t, h, w] = clip.dims();
+        let frames = clip.reshape([c, t, h, w]).swap_dims(0, 1);
+        let images = self.net.autoencoder.decode(frames);
+        let [_, _, height, width] = images.dims();
+        let values = to_vec(images.swap_dims(1, 2).swap_dims(2, 3));
+        let bytes = values
+            .iter()
+            .map(|v| ((v.clamp(-1.0, 1.0) + 1.0) * 127.5).round() as u8)
+            .collect();
+        (bytes, [t, height, width])
+    }
+
     /// Whether the model reads a camera at all.
     pub fn reads_images(&self) -> bool {
         self.config.video_pathway || self.config.observation_tokens

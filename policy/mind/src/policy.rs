@@ -13,13 +13,15 @@ use burn::tensor::{Device, Tensor};
 use robots::random::{ChaCha8Rng, SeedableRng};
 use serde::{Deserialize, Serialize};
 
-use super::config::MindConfig;
+use super::config::{MindConfig, STATE_DIM};
 use super::device::MindDevice;
-use super::model::{Latent, Mind, MindError};
+use super::layers::to_vec;
+use super::model::{state_features, Latent, Mind, MindError};
 use super::text::TextFeatures;
 use policy::action::ActionMode;
 use policy::observation::{Observation, RobotState};
 use policy::policy::{EpisodeStart, Policy, PolicyError};
+use results::latents::FeatureLog;
 
 /// A causal intervention (Appendix F), one per run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -111,6 +113,26 @@ struct Episode {
     /// The last action returned, for a model conditioned on it.
     previous: Option<Vec<f64>>,
     times: StageTimes,
+    /// `--record latents`: the features of each HiDiff call, and LoDiff's latent of the current
+    /// tokens (its values, shape and step; none in an action-only model).
+    features: Option<FeatureLog>,
+    latent: Option<RecordedLatent>,
+}
+
+struct RecordedLatent {
+    values: Vec<f32>,
+    shape: [usize; 4],
+    step: usize,
+    /// Decoded `[T, H, W, 3]` frames and their shape, with `--record latents,frames`.
+    frames: Option<(Vec<u8>, [usize; 3])>,
+}
+
+/// What `--record latents` keeps: nothing, the features, or the features and decoded frames.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum FeatureRecording {
+    Off,
+    Features,
+    WithFrames,
 }
 
 pub struct MindPolicy {
@@ -122,6 +144,7 @@ pub struct MindPolicy {
     label: String,
     episode: Option<Episode>,
     active: usize,
+    recording: FeatureRecording,
 }
 
 impl MindPolicy {
@@ -158,6 +181,7 @@ impl MindPolicy {
             label,
             episode: None,
             active: 0,
+            recording: FeatureRecording::Off,
         })
     }
 
@@ -244,6 +268,17 @@ impl MindPolicy {
         if self.intervention == Some(Intervention::LodiffNoise) {
             latent.clip = mind.gaussian(latent.clip.dims(), &mut episode.rng);
         }
+        if self.recording != FeatureRecording::Off && mind.config.video_pathway {
+            let [_, c, t, h, w] = latent.clip.dims();
+            let frames = (self.recording == FeatureRecording::WithFrames)
+                .then(|| mind.decode_clip(latent.clip.clone()));
+            episode.latent = Some(RecordedLatent {
+                values: to_vec(latent.clip.clone()),
+                shape: [c, t, h, w],
+                step: observation.step,
+                frames,
+            });
+        }
         let matched = Instant::now();
         let mut tokens = mind.match_latent(&latent);
         match self.intervention {
@@ -267,7 +302,7 @@ impl MindPolicy {
         Ok(())
     }
 
-    fn plan(&mut self, state: &RobotState) {
+    fn plan(&mut self, state: &RobotState, step: usize) {
         let mind = &self.models[self.active];
         let episode = self.episode.as_mut().expect("reset before act");
         let started = Instant::now();
@@ -277,6 +312,9 @@ impl MindPolicy {
             .expect("a latent before a plan")
             .0
             .clone();
+        if let Some(log) = episode.features.as_mut() {
+            record_call(log, step, &tokens, state, episode.latent.as_ref());
+        }
         let condition = mind.condition(state, episode.previous.as_deref(), &episode.text);
         let chunk = mind.plan(condition, tokens, &mut episode.rng);
         episode.times.hidiff_calls += 1;
@@ -313,6 +351,8 @@ impl Policy for MindPolicy {
             queue: VecDeque::new(),
             previous: None,
             times: StageTimes::default(),
+            features: (self.recording != FeatureRecording::Off).then(FeatureLog::default),
+            latent: None,
         });
         Ok(())
     }
@@ -337,7 +377,7 @@ impl Policy for MindPolicy {
             if stale {
                 self.refresh_latent(observation)?;
             }
-            self.plan(&observation.state);
+            self.plan(&observation.state, observation.step);
         }
         let mind = &self.models[self.active];
         let episode = self.episode.as_mut().expect("checked");
@@ -374,6 +414,18 @@ impl Policy for MindPolicy {
         notes
     }
 
+    fn record_features(&mut self, frames: bool) -> bool {
+        self.recording = match frames {
+            true => FeatureRecording::WithFrames,
+            false => FeatureRecording::Features,
+        };
+        true
+    }
+
+    fn take_features(&mut self) -> Option<FeatureLog> {
+        self.episode.as_mut().and_then(|e| e.features.take())
+    }
+
     fn timing(&self) -> String {
         let Some(episode) = &self.episode else {
             return String::new();
@@ -386,6 +438,28 @@ impl Policy for MindPolicy {
             per(t.matcher_s, t.matcher_calls),
             per(t.hidiff_s, t.hidiff_calls),
         )
+    }
+}
+
+/// One HiDiff call's features: the tokens z_t it reads, the robot state, and the LoDiff latent
+/// the tokens came from (where the model has one).
+fn record_call(
+    log: &mut FeatureLog,
+    step: usize,
+    tokens: &Tensor<3>,
+    state: &RobotState,
+    latent: Option<&RecordedLatent>,
+) {
+    let [_, count, hidden] = tokens.dims();
+    log.begin_call(step);
+    log.push_f32("z_t", &[count, hidden], &to_vec(tokens.clone()));
+    log.push_f32("state", &[STATE_DIM], &state_features(state));
+    if let Some(latent) = latent {
+        log.push_f32("lodiff_latent", &latent.shape, &latent.values);
+        log.push_u32("latent_step", &[], &[latent.step as u32]);
+        if let Some((frames, shape)) = &latent.frames {
+            log.push_u8("frames", &[shape[0], shape[1], shape[2], 3], frames);
+        }
     }
 }
 

@@ -303,9 +303,16 @@ fn policy_mind_runs_the_shipped_checkpoint_by_default() {
     let shipped = mind::model::shipped_checkpoint();
     let tmp = tempfile::tempdir().unwrap();
     let out = tmp.path().join("run");
-    run_ok(&[&MIND[..], &["--out", out.to_str().unwrap()]].concat());
+    run_ok(
+        &[
+            &MIND[..],
+            &["--record", "latent-frames", "--out", out.to_str().unwrap()],
+        ]
+        .concat(),
+    );
     let rs = records(&out);
     assert_eq!(rs.len(), 3);
+    latents_are_recorded_and_analysed(&out, &rs);
     assert_eq!(
         rs[0].checkpoint_hash,
         Mind::checkpoint_hash(&shipped).unwrap()
@@ -340,6 +347,52 @@ fn policy_mind_runs_the_shipped_checkpoint_by_default() {
         })
         .sum();
     assert!(bytes < 50_000_000, "{bytes} bytes");
+}
+
+/// `--record latent-frames`: each episode's file holds one row per HiDiff call of every feature
+/// and the decoded frames; `harness risk` plots them (three episodes of one outcome are too few
+/// to predict from, which it says) and `harness report` shows the plots inline.
+fn latents_are_recorded_and_analysed(out: &Path, rs: &[EpisodeRecord]) {
+    for r in rs {
+        let (log, meta) = results::latents::read(&out.join(&r.latents)).unwrap();
+        assert_eq!(meta["task"], "close_box");
+        assert_eq!(meta["seed"], r.seed.to_string());
+        assert!(log.calls() >= 1);
+        assert_eq!(log.steps[0], 0);
+        for name in ["z_t", "lodiff_latent", "state", "latent_step", "frames"] {
+            assert!(log.get(name).is_some(), "{name} missing in {}", r.latents);
+        }
+        let frames = log.get("frames").unwrap();
+        assert_eq!(frames.shape[1..], [128, 128, 3], "{:?}", frames.shape);
+    }
+    let text = run_ok(&["risk", out.to_str().unwrap(), "--resamples", "50"]);
+    assert!(text.contains("paper: humans judging"), "{text}");
+    let risk = out.join("risk");
+    for file in [
+        "risk.json",
+        "risk.md",
+        "pca-z_t-all.png",
+        "pca-lodiff_latent-close_box.png",
+    ] {
+        assert!(risk.join(file).is_file(), "{file} missing: {text}");
+    }
+    run_ok(&["report", out.to_str().unwrap()]);
+    let page = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(page.contains("<h2>Risk analysis</h2>") && page.contains("data:image/png;base64,"));
+    let refused = harness(&[
+        "--task",
+        "close_box",
+        "--record",
+        "latents",
+        "--trials",
+        "1",
+    ]);
+    assert_eq!(refused.status.code(), Some(2), "{}", stderr(&refused));
+    assert!(
+        stderr(&refused).contains("only mind"),
+        "{}",
+        stderr(&refused)
+    );
 }
 
 /// A device this build lacks is refused before any episode runs, naming the cargo feature that

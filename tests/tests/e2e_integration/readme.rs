@@ -114,7 +114,16 @@ fn run_examples(examples: &[&str], cwd: &str) {
             // One worker: a second would only load and warm up a second copy of the policy (on
             // `--device wgpu`, compiling every kernel again beside the first).
             args.extend(
-                ["--trials", "1", "--max-steps", "3", "--workers", "1", "--out"].map(String::from),
+                [
+                    "--trials",
+                    "1",
+                    "--max-steps",
+                    "3",
+                    "--workers",
+                    "1",
+                    "--out",
+                ]
+                .map(String::from),
             );
             args.push(out.to_str().unwrap().to_string());
         }
