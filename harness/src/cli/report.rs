@@ -130,7 +130,7 @@ fn risk_section(dir: &std::path::Path, records: &[results::EpisodeRecord]) -> St
         let explained = |i: usize| 100.0 * p["explained"][i].as_f64().unwrap_or(0.0);
         let _ = write!(
             html,
-            "<figure style=\"display:inline-block;margin:0 1em 1em 0\"><img alt=\"{}\" \
+            "<figure style=\"display:inline-block;width:240px;vertical-align:top;margin:0 1em 1em 0\"><img alt=\"{}\" \
              src=\"data:image/png;base64,{}\" width=\"240\"><figcaption class=\"meta\">{} on {}: \
              {} calls ({} of failures); PC1 {:.0}%, PC2 {:.0}% of the variance; PC1's AUROC {}\
              </figcaption></figure>",

@@ -242,7 +242,8 @@ pub fn markdown(report: &Report) -> String {
     );
     let _ = writeln!(
         md,
-        "- PCA: the largest ({} calls x {} features) took {:.1} ms (faer thin SVD).",
+        "- PCA: the largest ({} calls x {} features) took {:.1} ms (faer: a randomized range \
+         finder, 4 power iterations, then a thin SVD).",
         report.largest_pca.0, report.largest_pca.1, report.largest_pca_ms
     );
     md

@@ -32,20 +32,24 @@ impl Pca {
             .map(|j| rows.iter().map(|r| r[j]).sum::<f64>() / n as f64)
             .collect();
         let centred = Mat::from_fn(n, d, |i, j| rows[i][j] - mean[j]);
-        let svd = centred
-            .thin_svd()
-            .map_err(|e| format!("the SVD did not converge: {e:?}"))?;
-        let s = svd.S().column_vector();
-        let total: f64 = (0..s.nrows()).map(|i| s[i] * s[i]).sum();
-        let k = components.min(s.nrows());
-        let v = svd.V();
+        let total: f64 = rows
+            .iter()
+            .flat_map(|r| r.iter().zip(&mean).map(|(x, m)| (x - m) * (x - m)))
+            .sum();
+        let sketch = components + OVERSAMPLING;
+        let (singular, v) = if n.min(d) > 2 * sketch {
+            randomized_svd(&centred, sketch)?
+        } else {
+            thin_svd(&centred)?
+        };
+        let k = components.min(singular.len());
         let axes = (0..k)
             .map(|c| (0..d).map(|j| v[(j, c)]).collect())
             .collect();
         let explained = (0..k)
             .map(|c| {
                 if total > 0.0 {
-                    s[c] * s[c] / total
+                    singular[c] * singular[c] / total
                 } else {
                     0.0
                 }
@@ -69,6 +73,38 @@ impl Pca {
             })
             .collect()
     }
+}
+
+/// Extra directions the randomized SVD's sketch keeps beyond the components asked for.
+const OVERSAMPLING: usize = 10;
+/// Power iterations of the randomized SVD (each sharpens the sketch towards the top directions).
+const POWER_ITERATIONS: usize = 4;
+
+/// The singular values and right singular vectors (as columns) of `x`.
+fn thin_svd(x: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), String> {
+    let svd = x
+        .thin_svd()
+        .map_err(|e| format!("the SVD did not converge: {e:?}"))?;
+    let s = svd.S().column_vector();
+    Ok(((0..s.nrows()).map(|i| s[i]).collect(), svd.V().to_owned()))
+}
+
+/// The top `sketch` singular values and right singular vectors of `x` by Halko, Martinsson and
+/// Tropp's randomized range finder: an orthonormal basis Q of x's range from a Gaussian sketch
+/// sharpened by power iterations, then the exact thin SVD of the small Q^T x. The full thin SVD
+/// of a 4,044 x 4,096 run took 30 s; the leading axes agree with it where the spectrum decays
+/// (tested against the full SVD).
+fn randomized_svd(x: &Mat<f64>, sketch: usize) -> Result<(Vec<f64>, Mat<f64>), String> {
+    use robots::random::{gaussian, ChaCha8Rng, SeedableRng};
+    let mut rng = ChaCha8Rng::seed_from_u64(0x5043_41);
+    let omega = Mat::from_fn(x.ncols(), sketch, |_, _| gaussian(&mut rng));
+    let mut q = (x * &omega).qr().compute_thin_Q();
+    for _ in 0..POWER_ITERATIONS {
+        let back = (x.transpose() * &q).qr().compute_thin_Q();
+        q = (x * &back).qr().compute_thin_Q();
+    }
+    let small = q.transpose() * x;
+    thin_svd(&small)
 }
 
 /// Per-column mean and standard deviation; a constant column gets a scale of 1 (it stays 0).
@@ -210,6 +246,38 @@ mod tests {
         let a = pca.project(&rows[0]);
         let b = pca.project(&rows[19]);
         assert!((a[0] - b[0]).abs() > 18.0);
+    }
+
+    #[test]
+    fn the_randomized_svd_finds_the_full_svds_leading_axes() {
+        use robots::random::{gaussian, ChaCha8Rng, SeedableRng};
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        // 300 rows in 120 dimensions: three strong directions over isotropic noise.
+        let rows: Vec<Vec<f64>> = (0..300)
+            .map(|_| {
+                let (a, b, c) = (gaussian(&mut rng), gaussian(&mut rng), gaussian(&mut rng));
+                (0..120)
+                    .map(|j| {
+                        let j = j as f64;
+                        9.0 * a * (j / 7.0).sin()
+                            + 5.0 * b * (j / 3.0).cos()
+                            + 3.0 * c * (j / 11.0).sin()
+                            + 0.3 * gaussian(&mut rng)
+                    })
+                    .collect()
+            })
+            .collect();
+        let pca = Pca::fit(&rows, 3).unwrap();
+        let mean = pca.mean.clone();
+        let centred = Mat::from_fn(300, 120, |i, j| rows[i][j] - mean[j]);
+        let (full_s, full_v) = thin_svd(&centred).unwrap();
+        let total: f64 = full_s.iter().map(|s| s * s).sum();
+        for c in 0..3 {
+            let dot: f64 = (0..120).map(|j| pca.axes[c][j] * full_v[(j, c)]).sum();
+            assert!(dot.abs() > 0.9999, "axis {c}: {dot}");
+            let full = full_s[c] * full_s[c] / total;
+            assert!((pca.explained[c] - full).abs() < 1e-6, "axis {c}");
+        }
     }
 
     #[test]

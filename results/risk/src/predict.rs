@@ -187,7 +187,8 @@ fn cross_validate(
         let train: Vec<usize> = (0..samples.len()).filter(|&i| fold[i] != f).collect();
         let pcas: Vec<Option<Pca>> = (0..LATENT_FEATURES.len())
             .map(|i| {
-                if !set.latents().contains(&i) {
+                // A latent the model lacks (an action-only model has no LoDiff) adds nothing.
+                if !set.latents().contains(&i) || samples[train[0]].latents[i].is_empty() {
                     return Ok(None);
                 }
                 let rows: Vec<Vec<f64>> = train

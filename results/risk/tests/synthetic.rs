@@ -49,6 +49,10 @@ fn record(task: &str, trial: usize, success: bool, latents: String) -> EpisodeRe
 /// 80 episodes over two tasks, a third of them failing; z_t's first 4 values are shifted by 1.5
 /// in the failures, everything else is noise.
 fn build(run: &Path) {
+    build_with(run, true)
+}
+
+fn build_with(run: &Path, lodiff: bool) {
     std::fs::create_dir_all(run.join("episodes")).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(11);
     let mut records = Vec::new();
@@ -67,7 +71,9 @@ fn build(run: &Path) {
                 .collect();
             log.push_f32("z_t", &[4, 6], &z);
             let latent: Vec<f32> = (0..32).map(|_| gaussian(&mut rng) as f32).collect();
-            log.push_f32("lodiff_latent", &[2, 1, 4, 4], &latent);
+            if lodiff {
+                log.push_f32("lodiff_latent", &[2, 1, 4, 4], &latent);
+            }
             let state: Vec<f32> = (0..15).map(|_| gaussian(&mut rng) as f32).collect();
             log.push_f32("state", &[15], &state);
         }
@@ -143,4 +149,23 @@ fn a_run_without_failures_plots_but_does_not_predict() {
         .horizons
         .iter()
         .all(|h| h.not_evaluated.contains("at least 2 of each")));
+}
+
+/// An action-only model records no LoDiff latent: the sets that would read it use what there is.
+#[test]
+fn a_run_without_lodiff_latents_is_analysed_on_z_t() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    build_with(&run, false);
+    let report = risk::analyse(&run, &run.join("risk"), &risk::Options::default()).unwrap();
+    let labels: Vec<&str> = report.horizons[0]
+        .scores
+        .iter()
+        .map(|s| s.label.as_str())
+        .collect();
+    assert!(
+        labels.contains(&"task + z_t") && !labels.contains(&"task + lodiff_latent"),
+        "{labels:?}"
+    );
+    assert!(report.panels.iter().all(|p| p.feature == "z_t"));
 }
