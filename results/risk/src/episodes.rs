@@ -36,6 +36,8 @@ pub struct Episode {
 pub struct Recorded {
     pub episodes: Vec<Episode>,
     pub skipped: usize,
+    /// The policy's name as the run recorded it.
+    pub policy: String,
 }
 
 pub fn load(run: &Path) -> Result<Recorded, String> {
@@ -76,7 +78,15 @@ pub fn load(run: &Path) -> Result<Recorded, String> {
             calls,
         });
     }
-    Ok(Recorded { episodes, skipped })
+    let policy = records
+        .first()
+        .map(|r| r.policy.clone())
+        .unwrap_or_default();
+    Ok(Recorded {
+        episodes,
+        skipped,
+        policy,
+    })
 }
 
 fn to_f64(values: Vec<f32>) -> Vec<f64> {

@@ -90,10 +90,6 @@ pub fn analyse(run: &Path, out: &Path, options: &Options) -> Result<Report, Stri
     let mut tasks: Vec<String> = all.iter().map(|e| e.task.clone()).collect();
     tasks.sort();
     tasks.dedup();
-    let policy = results::episodes_csv::read_run(run)?
-        .first()
-        .map(|r| r.policy.clone())
-        .unwrap_or_default();
     let mut panels = Vec::new();
     let mut largest = ((0, 0), 0.0);
     for (i, name) in episodes::LATENT_FEATURES.iter().enumerate() {
@@ -153,7 +149,7 @@ pub fn analyse(run: &Path, out: &Path, options: &Options) -> Result<Report, Stri
     let successes = all.iter().filter(|e| e.success).count();
     Ok(Report {
         run: run.display().to_string(),
-        policy,
+        policy: recorded.policy.clone(),
         episodes: all.len(),
         successes,
         failures: all.len() - successes,

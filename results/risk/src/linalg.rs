@@ -96,7 +96,7 @@ fn thin_svd(x: &Mat<f64>) -> Result<(Vec<f64>, Mat<f64>), String> {
 /// (tested against the full SVD).
 fn randomized_svd(x: &Mat<f64>, sketch: usize) -> Result<(Vec<f64>, Mat<f64>), String> {
     use robots::random::{gaussian, ChaCha8Rng, SeedableRng};
-    let mut rng = ChaCha8Rng::seed_from_u64(0x5043_41);
+    let mut rng = ChaCha8Rng::seed_from_u64(0x0050_4341);
     let omega = Mat::from_fn(x.ncols(), sketch, |_, _| gaussian(&mut rng));
     let mut q = (x * &omega).qr().compute_thin_Q();
     for _ in 0..POWER_ITERATIONS {

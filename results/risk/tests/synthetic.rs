@@ -98,6 +98,7 @@ fn a_predictable_outcome_is_predicted_from_its_latent_only() {
     let report = risk::analyse(&run, &out, &options).unwrap();
     risk::write(&report, &out).unwrap();
     assert_eq!((report.successes, report.failures), (53, 27));
+    assert_eq!(report.policy, "mind-synthetic");
     let scores = |k: usize, label: &str| {
         let h = report.horizons.iter().find(|h| h.first_steps == k).unwrap();
         h.scores.iter().find(|s| s.label == label).unwrap().clone()
