@@ -96,14 +96,12 @@ fn run_examples(examples: &[&str], cwd: &str) {
                 args.push(word.to_string());
             }
         }
-        // A robustness example's task set multiplies its conditions: one task of the set runs
-        // them all.
-        if args[0] == "robustness" {
-            let set = args.iter().position(|a| a == "--task").map(|i| i + 1);
-            if let Some(value) = set.and_then(|i| args.get_mut(i)) {
-                if ["rlbench", "real", "all"].contains(&value.as_str()) {
-                    *value = "close_box".to_string();
-                }
+        // A task set only multiplies the same code (and a robustness example's conditions): one
+        // task of the set runs.
+        let set = args.iter().position(|a| a == "--task").map(|i| i + 1);
+        if let Some(value) = set.and_then(|i| args.get_mut(i)) {
+            if ["rlbench", "real", "all"].contains(&value.as_str()) {
+                *value = "close_box".to_string();
             }
         }
         // Shortened: one trial of a few steps each, but every other option as written.
