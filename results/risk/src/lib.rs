@@ -50,23 +50,13 @@ pub struct Report {
     /// Episodes without latents (errors, recordings dropped).
     pub skipped: usize,
     pub tasks: Vec<String>,
-    pub options: OptionsRecord,
+    pub options: Options,
     pub panels: Vec<Panel>,
     pub horizons: Vec<predict::Horizon>,
     /// The largest PCA's matrix (rows x columns) and its wall time.
     pub largest_pca: (usize, usize),
     pub largest_pca_ms: f64,
     pub predictor: String,
-}
-
-#[derive(Debug, Clone, Serialize)]
-pub struct OptionsRecord {
-    pub first_steps: Vec<usize>,
-    pub components: usize,
-    pub folds: usize,
-    pub lambda: f64,
-    pub threshold: f64,
-    pub resamples: usize,
 }
 
 pub const PREDICTOR: &str = "logistic regression (L2 penalty on standardised inputs, classes \
@@ -155,14 +145,7 @@ pub fn analyse(run: &Path, out: &Path, options: &Options) -> Result<Report, Stri
         failures: all.len() - successes,
         skipped: recorded.skipped,
         tasks,
-        options: OptionsRecord {
-            first_steps: options.first_steps.clone(),
-            components: options.components,
-            folds: options.folds,
-            lambda: options.lambda,
-            threshold: options.threshold,
-            resamples: options.resamples,
-        },
+        options: options.clone(),
         panels,
         horizons,
         largest_pca: largest.0,

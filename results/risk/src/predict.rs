@@ -45,7 +45,7 @@ impl FeatureSet {
     }
 }
 
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, Serialize)]
 pub struct Options {
     /// The predictions are made before these actions.
     pub first_steps: Vec<usize>,
